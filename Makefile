@@ -1,0 +1,20 @@
+# One-command set-up on a fresh Debian/Ubuntu machine.
+PYTHON ?= python3
+PIP ?= $(PYTHON) -m pip
+
+.PHONY: setup test bench render assets
+
+setup:
+	bash scripts/install_system_deps.sh
+	# The CPU build of torch first: a bare `torch` requirement would pull a multi-GB CUDA build.
+	$(PIP) install -q "torch==2.13.0"
+	$(PIP) install -q -e ".[test]"
+
+test: setup
+	$(PYTHON) -m pytest -q
+
+bench: setup
+	glowsim render scenes/tabletop_backlit.xml --views 4 --out out/render
+
+assets: setup
+	glowsim assets build
