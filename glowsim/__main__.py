@@ -1,0 +1,5 @@
+import sys
+
+from glowsim.cli import main
+
+sys.exit(main())
