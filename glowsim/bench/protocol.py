@@ -1,0 +1,506 @@
+"""Benchmark protocols: what a run renders, how strategies search, how they are scored.
+
+A protocol is a TOML file (``benchmarks/protocols/NAME.toml``) read into a frozen
+:class:`Protocol`. Every seed of a run derives from its ``root_seed`` (see ``glowsim.rng``), so a
+protocol fixes a run completely. ``Protocol.to_dict()`` is written into ``results.json``;
+``Protocol.from_dict`` reads it back, and two runs are comparable when their dicts are equal.
+
+Schema (every key is required unless marked optional)::
+
+    name = "paper"                 # optional, defaults to the file name
+    description = "..."            # optional
+    root_seed = 2024               # int >= 0; every other seed derives from it
+    scenes = ["scenes/tabletop_backlit.xml"]   # relative to the repository root
+
+    [views]
+    count = 83
+    seed = 7                       # optional; default derive_seed(root_seed, "views")
+    radius_m = [0.5, 0.75]         # camera distance to the look-at target
+    elevation_deg = [45.0, 90.0]   # above the table plane; 90 looks straight down
+    azimuth_deg = [0.0, 360.0]
+
+    [render]
+    resolution = [640, 480]        # capture width, height in pixels
+    spp = 64
+    max_depth = 8
+
+    [search_space]
+    name = "paper7"                # a named space, or instead a custom one:
+    # names = ["exposure", "gain"]; lo = [1.0, 0.0]; hi = [666.0, 128.0]
+
+    [optimizer]
+    name = "ga"                    # a registered optimiser (glowsim.strategies.registry)
+    population = 50
+    iterations = 200               # budget = population + iterations evaluations
+    mutation_prob = 0.2
+
+    [scoring]
+    iou = 0.5
+    confidence = 0.5
+
+    [sensor]
+    preset = "d435"
+
+A mistake (malformed TOML, an unknown or missing key, a wrong type, an unknown search space or
+optimiser) is a one-line ``UserError`` naming the file and the key and saying how to fix it.
+"""
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from glowsim.errors import UserError
+from glowsim.paths import PROTOCOLS_DIR, REPO_ROOT
+from glowsim.rng import derive_seed
+
+#: Search spaces known by name when glowsim.sensor.params cannot be imported (it defines them:
+#: ``SearchSpace.named``, ``SEARCH_SPACES``).
+_FALLBACK_SEARCH_SPACES: tuple[str, ...] = ("paper7", "paper9")
+
+
+def search_space_names() -> tuple[str, ...]:
+    """Names a protocol's ``[search_space] name`` may take."""
+    try:
+        from glowsim.sensor.params import SEARCH_SPACES
+    except ImportError:
+        return _FALLBACK_SEARCH_SPACES
+    return tuple(SEARCH_SPACES)
+
+PROTOCOL_SCHEMA_VERSION = 1
+
+
+# ------------------------------------------------------------------------------------ the types
+@dataclass(frozen=True)
+class ViewsSpec:
+    count: int
+    seed: int
+    radius_m: tuple[float, float]
+    elevation_deg: tuple[float, float]
+    azimuth_deg: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class RenderSpec:
+    resolution: tuple[int, int]
+    spp: int
+    max_depth: int
+
+    @property
+    def width(self) -> int:
+        return self.resolution[0]
+
+    @property
+    def height(self) -> int:
+        return self.resolution[1]
+
+
+@dataclass(frozen=True)
+class SearchSpaceSpec:
+    """A named space (``name``), or a custom one (``names``, ``lo``, ``hi``; ``name`` None)."""
+
+    name: str | None = None
+    names: tuple[str, ...] | None = None
+    lo: tuple[float, ...] | None = None
+    hi: tuple[float, ...] | None = None
+
+    def build(self):
+        """The ``glowsim.sensor.params.SearchSpace`` this names."""
+        from glowsim.sensor.params import SearchSpace
+
+        if self.name is not None:
+            return SearchSpace.named(self.name)
+        return SearchSpace.custom(self.names, self.lo, self.hi)
+
+    def to_dict(self) -> dict[str, Any]:
+        if self.name is not None:
+            return {"name": self.name}
+        return {"names": list(self.names), "lo": list(self.lo), "hi": list(self.hi)}
+
+
+@dataclass(frozen=True)
+class OptimizerSpec:
+    name: str
+    population: int
+    iterations: int
+    mutation_prob: float
+
+    @property
+    def budget(self) -> int:
+        """Evaluations per view: the initial population plus one per iteration."""
+        return self.population + self.iterations
+
+    def settings(self) -> dict[str, Any]:
+        """Keyword settings for ``make_optimizer``: the GA takes them as they are; any other
+        optimiser gets the same budget."""
+        if self.name == "ga":
+            return {"population": self.population, "iterations": self.iterations,
+                    "mutation_prob": self.mutation_prob}
+        return {"budget": self.budget}
+
+
+@dataclass(frozen=True)
+class ScoringSpec:
+    iou: float
+    confidence: float
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    preset: str
+
+
+@dataclass(frozen=True)
+class Protocol:
+    name: str
+    description: str
+    root_seed: int
+    scenes: tuple[str, ...]
+    views: ViewsSpec
+    render: RenderSpec
+    search_space: SearchSpaceSpec
+    optimizer: OptimizerSpec
+    scoring: ScoringSpec
+    sensor: SensorSpec
+    #: The file it was read from (not part of its identity: left out of to_dict and ==).
+    source: Path | None = field(default=None, compare=False)
+
+    def seed(self, *path: str | int) -> int:
+        """``derive_seed(root_seed, *path)``: the seed of anything in a run."""
+        return derive_seed(self.root_seed, *path)
+
+    def scene_paths(self) -> list[Path]:
+        """The scenes as paths; relative ones are relative to the repository root."""
+        return [p if p.is_absolute() else REPO_ROOT / p for p in map(Path, self.scenes)]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The full protocol as plain JSON/TOML-ready data (lists, not tuples)."""
+        v, r, o = self.views, self.render, self.optimizer
+        return {
+            "schema": PROTOCOL_SCHEMA_VERSION,
+            "name": self.name,
+            "description": self.description,
+            "root_seed": self.root_seed,
+            "scenes": list(self.scenes),
+            "views": {"count": v.count, "seed": v.seed, "radius_m": list(v.radius_m),
+                      "elevation_deg": list(v.elevation_deg),
+                      "azimuth_deg": list(v.azimuth_deg)},
+            "render": {"resolution": list(r.resolution), "spp": r.spp,
+                       "max_depth": r.max_depth},
+            "search_space": self.search_space.to_dict(),
+            "optimizer": {"name": o.name, "population": o.population,
+                          "iterations": o.iterations, "mutation_prob": o.mutation_prob},
+            "scoring": {"iou": self.scoring.iou, "confidence": self.scoring.confidence},
+            "sensor": {"preset": self.sensor.preset},
+        }
+
+    def fingerprint(self) -> str:
+        """SHA-256 of the canonical JSON of ``to_dict()``."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str | Path = "<dict>") -> "Protocol":
+        """Validate and build a protocol from parsed TOML or from ``to_dict()`` output."""
+        return _parse(dict(data), _Where(str(source)), Path(str(source)).stem)
+
+
+# ----------------------------------------------------------------------------------- loading
+def protocol_names() -> list[str]:
+    """Names of the shipped protocols (benchmarks/protocols/*.toml)."""
+    return sorted(p.stem for p in PROTOCOLS_DIR.glob("*.toml"))
+
+
+def protocol_path(name_or_path: str | Path) -> Path:
+    """The file for a protocol name (``paper``) or path (anything with a / or a .toml suffix)."""
+    text = str(name_or_path)
+    if isinstance(name_or_path, Path) or "/" in text or "\\" in text or text.endswith(".toml"):
+        path = Path(text)
+        if not path.is_file():
+            raise UserError(f"protocol file {text} does not exist",
+                            hint=f"give a path to a .toml file or one of: "
+                                 f"{', '.join(protocol_names())}")
+        return path
+    path = PROTOCOLS_DIR / f"{text}.toml"
+    if not path.is_file():
+        names = protocol_names()
+        close = difflib.get_close_matches(text, names, n=1)
+        hint = f"did you mean {close[0]!r}?" if close else "or give a path to a .toml file"
+        raise UserError(f"unknown protocol {text!r}; known: {', '.join(names) or 'none'}",
+                        hint=hint)
+    return path
+
+
+def load_protocol(name_or_path: str | Path) -> Protocol:
+    """Read and validate a protocol by name (benchmarks/protocols/NAME.toml) or by path."""
+    path = protocol_path(name_or_path)
+    shown = _shown(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{shown}: malformed TOML: {exc}",
+                        hint="see docs/strategies.md for the protocol format") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{shown}: cannot read the protocol: {exc}") from None
+    protocol = _parse(data, _Where(shown), path.stem)
+    return _with_source(protocol, path)
+
+
+def _with_source(protocol: Protocol, path: Path) -> Protocol:
+    object.__setattr__(protocol, "source", path)
+    return protocol
+
+
+def _shown(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+# ---------------------------------------------------------------------------------- validation
+class _Where:
+    """Builds the one-line errors for one file."""
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+
+    def fail(self, key: str, problem: str, fix: str | None = None) -> UserError:
+        return UserError(f"{self.file}: {key}: {problem}", hint=fix)
+
+
+_TOP = {"name", "description", "root_seed", "scenes", "views", "render", "search_space",
+        "optimizer", "scoring", "sensor", "schema"}
+_TABLES = {
+    "views": ({"count", "radius_m", "elevation_deg", "azimuth_deg"}, {"seed"}),
+    "render": ({"resolution", "spp", "max_depth"}, set()),
+    "search_space": (set(), {"name", "names", "lo", "hi"}),
+    "optimizer": ({"name", "population", "iterations", "mutation_prob"}, set()),
+    "scoring": ({"iou", "confidence"}, set()),
+    "sensor": ({"preset"}, set()),
+}
+_EXAMPLES = {
+    "root_seed": "root_seed = 2024", "scenes": 'scenes = ["scenes/tabletop_backlit.xml"]',
+    "name": 'name = "mine"', "description": 'description = "..."',
+    "views.count": "count = 83", "views.seed": "seed = 7",
+    "views.radius_m": "radius_m = [0.5, 0.75]",
+    "views.elevation_deg": "elevation_deg = [45.0, 90.0]",
+    "views.azimuth_deg": "azimuth_deg = [0.0, 360.0]",
+    "render.resolution": "resolution = [640, 480]", "render.spp": "spp = 64",
+    "render.max_depth": "max_depth = 8", "search_space.name": 'name = "paper7"',
+    "optimizer.name": 'name = "ga"', "optimizer.population": "population = 50",
+    "optimizer.iterations": "iterations = 200", "optimizer.mutation_prob": "mutation_prob = 0.2",
+    "scoring.iou": "iou = 0.5", "scoring.confidence": "confidence = 0.5",
+    "sensor.preset": 'preset = "d435"',
+}
+
+
+def _key(table: str | None, key: str) -> str:
+    return f"[{table}] {key}" if table else key
+
+
+def _example(table: str | None, key: str) -> str | None:
+    key = key.split("[", 1)[0]
+    ex = _EXAMPLES.get(f"{table}.{key}" if table else key)
+    return f"write e.g. {ex}" if ex else None
+
+
+def _check_keys(where: _Where, table: str | None, data: Mapping[str, Any], allowed: set[str],
+                required: set[str]) -> None:
+    for key in data:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, sorted(allowed), n=1)
+            fix = f"did you mean {close[0]!r}?" if close else \
+                f"allowed keys: {', '.join(sorted(allowed))}"
+            raise where.fail(_key(table, key), "unknown key", fix)
+    for key in sorted(required):
+        if key not in data:
+            raise where.fail(_key(table, key), "missing", _example(table, key))
+
+
+def _type_name(value: Any) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "a list", dict: "a table"}.get(type(value), type(value).__name__)
+
+
+def _int(where: _Where, table: str | None, key: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise where.fail(_key(table, key), f"expected an integer, got {_type_name(value)} "
+                                           f"({value!r})", _example(table, key))
+    if value < minimum:
+        raise where.fail(_key(table, key), f"must be >= {minimum}, got {value}",
+                         _example(table, key))
+    return value
+
+
+def _float(where: _Where, table: str | None, key: str, value: Any, lo: float, hi: float,
+           lo_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise where.fail(_key(table, key), f"expected a number, got {_type_name(value)} "
+                                           f"({value!r})", _example(table, key))
+    value = float(value)
+    if not (lo < value if lo_open else lo <= value) or value > hi:
+        span = f"({lo}, {hi}]" if lo_open else f"[{lo}, {hi}]"
+        raise where.fail(_key(table, key), f"must be in {span}, got {value}",
+                         _example(table, key))
+    return value
+
+
+def _str(where: _Where, table: str | None, key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise where.fail(_key(table, key), f"expected a non-empty string, got "
+                                           f"{_type_name(value)} ({value!r})",
+                         _example(table, key))
+    return value
+
+
+def _list(where: _Where, table: str | None, key: str, value: Any, length: int | None
+          ) -> list[Any]:
+    if not isinstance(value, list):
+        raise where.fail(_key(table, key), f"expected a list, got {_type_name(value)} "
+                                           f"({value!r})", _example(table, key))
+    if length is not None and len(value) != length:
+        raise where.fail(_key(table, key), f"expected {length} values, got {len(value)}",
+                         _example(table, key))
+    if length is None and not value:
+        raise where.fail(_key(table, key), "must not be empty", _example(table, key))
+    return value
+
+
+def _band(where: _Where, table: str, key: str, value: Any, lo: float, hi: float,
+          lo_open: bool = False) -> tuple[float, float]:
+    pair = _list(where, table, key, value, 2)
+    a, b = (_float(where, table, f"{key}[{i}]", v, lo, hi, lo_open) for i, v in enumerate(pair))
+    if a > b:
+        raise where.fail(_key(table, key), f"the band [{a}, {b}] is reversed",
+                         "write [low, high]")
+    return a, b
+
+
+def _table(where: _Where, data: Mapping[str, Any], name: str) -> dict[str, Any]:
+    if name not in data:
+        raise where.fail(f"[{name}]", "missing table", "see docs/strategies.md for the format")
+    value = data[name]
+    if not isinstance(value, dict):
+        raise where.fail(name, f"expected a table [{name}], got {_type_name(value)}",
+                         "see docs/strategies.md for the format")
+    required, optional = _TABLES[name]
+    _check_keys(where, name, value, required | optional, required)
+    return value
+
+
+def _parse(data: dict[str, Any], where: _Where, default_name: str) -> Protocol:
+    _check_keys(where, None, data, _TOP, {"root_seed", "scenes"})
+    if "schema" in data and data["schema"] != PROTOCOL_SCHEMA_VERSION:
+        raise where.fail("schema", f"version {data['schema']!r} is not supported (this glowsim "
+                                   f"reads version {PROTOCOL_SCHEMA_VERSION})")
+    name = _str(where, None, "name", data.get("name", default_name))
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise where.fail("description", f"expected a string, got {_type_name(description)}")
+    root = _int(where, None, "root_seed", data["root_seed"], 0)
+    scenes = tuple(_str(where, None, f"scenes[{i}]", s)
+                   for i, s in enumerate(_list(where, None, "scenes", data["scenes"], None)))
+
+    t = _table(where, data, "views")
+    views = ViewsSpec(
+        count=_int(where, "views", "count", t["count"], 1),
+        seed=(_int(where, "views", "seed", t["seed"], 0) if "seed" in t
+              else derive_seed(root, "views")),
+        radius_m=_band(where, "views", "radius_m", t["radius_m"], 0.0, 1e3, lo_open=True),
+        elevation_deg=_band(where, "views", "elevation_deg", t["elevation_deg"], -90.0, 90.0),
+        azimuth_deg=_band(where, "views", "azimuth_deg", t["azimuth_deg"], -360.0, 360.0),
+    )
+
+    t = _table(where, data, "render")
+    res = _list(where, "render", "resolution", t["resolution"], 2)
+    render = RenderSpec(
+        resolution=(_int(where, "render", "resolution[0]", res[0], 1),
+                    _int(where, "render", "resolution[1]", res[1], 1)),
+        spp=_int(where, "render", "spp", t["spp"], 1),
+        max_depth=_int(where, "render", "max_depth", t["max_depth"], 1),
+    )
+
+    search_space = _search_space(where, _table(where, data, "search_space"))
+
+    t = _table(where, data, "optimizer")
+    optimizer = OptimizerSpec(
+        name=_optimizer_name(where, t["name"]),
+        population=_int(where, "optimizer", "population", t["population"], 2),
+        iterations=_int(where, "optimizer", "iterations", t["iterations"], 0),
+        mutation_prob=_float(where, "optimizer", "mutation_prob", t["mutation_prob"], 0.0, 1.0),
+    )
+
+    t = _table(where, data, "scoring")
+    scoring = ScoringSpec(iou=_float(where, "scoring", "iou", t["iou"], 0.0, 1.0, lo_open=True),
+                          confidence=_float(where, "scoring", "confidence", t["confidence"],
+                                            0.0, 1.0))
+    t = _table(where, data, "sensor")
+    sensor = SensorSpec(preset=_str(where, "sensor", "preset", t["preset"]))
+    return Protocol(name, description, root, scenes, views, render, search_space, optimizer,
+                    scoring, sensor)
+
+
+def _search_space(where: _Where, t: dict[str, Any]) -> SearchSpaceSpec:
+    custom = [k for k in ("names", "lo", "hi") if k in t]
+    if "name" in t:
+        if custom:
+            raise where.fail(f"[search_space] {custom[0]}", "give either name or names/lo/hi, "
+                             "not both", 'remove it, or remove name = "..."')
+        name = _str(where, "search_space", "name", t["name"])
+        known = search_space_names()
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            fix = f"did you mean {close[0]!r}?" if close else \
+                "or give a custom space with names, lo and hi"
+            raise where.fail("[search_space] name", f"unknown search space {name!r}; known: "
+                             f"{', '.join(known)}", fix)
+        return SearchSpaceSpec(name=name)
+    if len(custom) != 3:
+        missing = [k for k in ("names", "lo", "hi") if k not in t]
+        raise where.fail(f"[search_space] {missing[0]}", "missing",
+                         'write name = "paper7", or all of names, lo and hi')
+    names = tuple(_str(where, "search_space", f"names[{i}]", v)
+                  for i, v in enumerate(_list(where, "search_space", "names", t["names"], None)))
+    if len(set(names)) != len(names):
+        raise where.fail("[search_space] names", "has duplicates", "name each option once")
+    n = len(names)
+    lo = tuple(_float(where, "search_space", f"lo[{i}]", v, -1e12, 1e12)
+               for i, v in enumerate(_list(where, "search_space", "lo", t["lo"], n)))
+    hi = tuple(_float(where, "search_space", f"hi[{i}]", v, -1e12, 1e12)
+               for i, v in enumerate(_list(where, "search_space", "hi", t["hi"], n)))
+    for i, (a, b) in enumerate(zip(lo, hi)):
+        if not a < b:
+            raise where.fail(f"[search_space] hi[{i}]", f"{names[i]}: hi ({b}) must be greater "
+                             f"than lo ({a})", "write lo < hi for each option")
+    spec = SearchSpaceSpec(names=names, lo=lo, hi=hi)
+    _check_against_camera(where, spec)
+    return spec
+
+
+def _check_against_camera(where: _Where, spec: SearchSpaceSpec) -> None:
+    """Custom option names and ranges must be the camera's (glowsim.sensor.params' table)."""
+    try:
+        import glowsim.sensor.params  # noqa: F401
+    except ImportError:
+        return
+    try:
+        spec.build()
+    except UserError as exc:
+        raise where.fail("[search_space]", exc.message, exc.hint) from None
+
+
+def _optimizer_name(where: _Where, value: Any) -> str:
+    from glowsim.strategies.registry import OPTIMIZERS
+
+    name = _str(where, "optimizer", "name", value)
+    if name not in OPTIMIZERS:
+        known = OPTIMIZERS.names()
+        close = difflib.get_close_matches(name, known, n=1)
+        raise where.fail("[optimizer] name", f"unknown optimizer {name!r}; known: "
+                         f"{', '.join(known)}", f"did you mean {close[0]!r}?" if close else None)
+    return name
