@@ -100,11 +100,13 @@ class _Renderer:
         for k, obj in enumerate(self.loaded.objects, start=1):
             self.lut[reg[obj.shape_index]] = k
         self._solo: dict[int, Any] = {}
+        self._sensors: dict[int, tuple[Any, Any]] = {}
         self._shapes = shapes
         self._reg = reg
 
-    def _ids(self, scene, sensor) -> np.ndarray:
-        img = np.asarray(self.mi.render(scene, sensor=sensor, integrator=self.aov, spp=1, seed=0))
+    def _ids(self, scene, sensor, seed: int) -> np.ndarray:
+        img = np.asarray(self.mi.render(scene, sensor=sensor, integrator=self.aov, spp=1,
+                                        seed=seed))
         return np.rint(img[..., 0]).astype(np.int64)
 
     def _solo_scene(self, k: int):
@@ -114,13 +116,26 @@ class _Renderer:
                                                "obj": self._shapes[obj.shape_index]})
         return self._solo[k]
 
+    def sensor(self, pose: ViewPose, spp: int):
+        """One sensor per spp, re-posed through its parameters: a new sensor object would bake
+        its transform into a new kernel and cost a JIT compilation (seconds) per view."""
+        mi = self.mi
+        if spp not in self._sensors:
+            sensor = _sensor(mi, pose, self.intr, spp, 0)
+            self._sensors[spp] = (sensor, mi.traverse(sensor))
+        sensor, params = self._sensors[spp]
+        params["to_world"] = mi.ScalarTransform4f().look_at(
+            origin=list(pose.origin), target=list(pose.target), up=list(pose.up))
+        params.update()
+        return sensor
+
     def render(self, pose: ViewPose, seed: int) -> tuple[np.ndarray, np.ndarray, list[dict]]:
         mi, s = self.mi, self.settings
-        sensor = _sensor(mi, pose, self.intr, s.spp, seed)
+        sensor = self.sensor(pose, s.spp)
         hdr = np.asarray(mi.render(self.loaded.scene, sensor=sensor, integrator=self.integrator,
                                    spp=s.spp, seed=seed), dtype=np.float32)[..., :3]
-        id_sensor = _sensor(mi, pose, self.intr, 1, seed)
-        reg = self._ids(self.loaded.scene, id_sensor)
+        id_sensor = self.sensor(pose, 1)
+        reg = self._ids(self.loaded.scene, id_sensor, seed)
         reg = np.clip(reg, 0, len(self.lut) - 1)
         inst = self.lut[reg]
         w, h = self.intr.width, self.intr.height
@@ -131,7 +146,7 @@ class _Renderer:
             n = int(mask.sum())
             if n == 0:
                 continue
-            solo = self._ids(self._solo_scene(k), id_sensor)
+            solo = self._ids(self._solo_scene(k), id_sensor, seed)
             full = int((solo == self._reg[obj.shape_index]).sum())
             ys, xs = np.nonzero(mask)
             x0, y0, x1, y1 = int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
