@@ -31,7 +31,7 @@ _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 #: Modules whose import registers the built-in optimisers and strategies.
 OPTIMIZER_MODULES: tuple[str, ...] = ("glowsim.strategies.ga", "glowsim.strategies.cmaes")
-STRATEGY_MODULES: list[str] = []
+STRATEGY_MODULES: list[str] = ["glowsim.strategies.paper"]
 
 
 @dataclass(frozen=True)
