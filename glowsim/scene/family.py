@@ -248,15 +248,24 @@ def _object_bsdf(cls: str, rng: np.random.Generator, ood: bool) -> str:
         tint = _rough_plastic(_diff_rgb(_hsv(u(), 0.3 + 0.6 * u(), 0.15 + 0.6 * u())), 0.3)
         return _blend(0.0 if u() < 0.4 else 0.2 + 0.5 * u(), tex, tint)
     if cls == "cup":
+        # glazed ceramic: the shipped glaze texture, or a mug of another colour
         pick = u()
-        if pick < 0.35:
+        if pick < 0.3:
             col = (0.8 + 0.1 * u(),) * 3  # white ceramic
-        elif pick < 0.5:
+        elif pick < 0.4:
             col = _hsv(0.1 + 0.05 * u(), 0.15, 0.75 + 0.1 * u())  # cream
         else:
             col = _hsv(u(), 0.45 + 0.5 * u(), 0.2 + 0.6 * u())
-        refl = _diff_rgb(col)
-        return _plastic(refl) if u() < 0.5 else _rough_plastic(refl, 0.03 + 0.12 * u())
+        smooth = u() < 0.6
+        alpha = 0.03 + 0.1 * u()
+
+        def glaze(refl: str) -> str:
+            return _plastic(refl) if smooth else _rough_plastic(refl, alpha)
+
+        textured = glaze(_bitmap("diffuse_reflectance", "cup"))
+        if u() < 0.4:
+            return textured
+        return _blend(0.6 + 0.4 * u(), textured, glaze(_diff_rgb(col)))
     if cls == "mouse":
         pick = u()
         if pick < 0.7:
@@ -271,7 +280,21 @@ def _object_bsdf(cls: str, rng: np.random.Generator, ood: bool) -> str:
             return _rough_plastic(_diff_rgb(_hsv(u(), 0.6 * u(), 0.3 + 0.6 * u())), 0.1 + 0.2 * u())
         return _conductor(["Al", "Cr", "Ag"][int(rng.integers(3))], 0.06 + 0.18 * u())
     if cls == "scissors":
-        return _conductor(["Al", "Cr"][int(rng.integers(2))], 0.08 + 0.14 * u())
+        # the mask texture: 0 on blades and screw (metal), 1 on arms and rings (plastic)
+        pick = u()
+        if pick < 0.25:
+            col = (0.02 + 0.05 * u(),) * 3
+        else:
+            col = _hsv([0.0, 0.03, 0.08, 0.6, 0.35, 0.8][int(rng.integers(6))] + 0.02 * u(),
+                       0.6 + 0.35 * u(), 0.25 + 0.5 * u())
+        metal = _conductor(["Al", "Cr"][int(rng.integers(2))], 0.08 + 0.14 * u())
+        handle = _rough_plastic(_diff_rgb(col), 0.2 + 0.3 * u())
+        return (f'<bsdf type="blendbsdf">\n'
+                f'    <texture type="bitmap" name="weight">\n'
+                f'        <string name="filename" value="textures/scissors_material.png"/>\n'
+                f'        <string name="filter_type" value="nearest"/>\n'
+                f'        <boolean name="raw" value="true"/>\n'
+                f'    </texture>\n{_indent(metal, 4)}\n{_indent(handle, 4)}\n</bsdf>')
     # a class outside the shipped eight (extended vocabulary): grey plastic
     return _rough_plastic(_diff_rgb(_hsv(u(), 0.5 * u(), 0.2 + 0.6 * u())), 0.2 + 0.3 * u())
 
@@ -285,7 +308,9 @@ def _distractor_bsdf(kind: str, rng: np.random.Generator) -> str:
         wood = _diffuse('<texture type="bitmap" name="reflectance">\n'
                         '    <string name="filename" value="textures/table_wood.png"/>\n</texture>')
         return _blend(0.5 * u(), wood, _diffuse(_refl_rgb(_hsv(0.08 + 0.04 * u(), 0.5, 0.5))))
-    return _diffuse(_refl_rgb((0.75 + 0.15 * u(),) * 3))  # marker card: white
+    card = _diffuse('<texture type="bitmap" name="reflectance">\n'
+                    '    <string name="filename" value="textures/marker_card.png"/>\n</texture>')
+    return card if u() < 0.7 else _diffuse(_refl_rgb((0.75 + 0.15 * u(),) * 3))  # a blank card
 
 
 # --------------------------------------------------------------------------------------- layouts
@@ -359,7 +384,8 @@ def _layout(rng: np.random.Generator, items: list[tuple[str, str, str | None]],
     foot = {m: mesh_footprint(m) for _, m, _ in items}
     # a disc that can hold the footprints at a packing density a random layout reaches
     total = sum(foot[m].area for _, m, _ in items)
-    spread = max(spread, math.sqrt(total / (math.pi * (0.4 if style == "cluster" else 0.25))))
+    density = {"cluster": 0.45, "spread": 0.35, "row": 0.3, "scatter": 0.25}[style]
+    spread = max(spread, math.sqrt(total / (math.pi * density)))
     # biggest first, ties in the given order: large things are the hardest to fit
     order = sorted(range(len(items)), key=lambda i: -foot[items[i][1]].area)
     placed: list[Placement] = []
@@ -623,3 +649,17 @@ def list_family(n: int, seed0: int = 0, variant: str = "train") -> list[FamilyMe
     if n < 0:
         raise UserError(f"number of family members must be >= 0, got {n}")
     return [family_member(s, variant) for s in range(seed0, seed0 + n)]
+
+
+def family_filename(seed: int, variant: str = "train") -> str:
+    """The file name ``write_family`` gives member ``seed``: ``family_<variant>_<seed:05d>.xml``."""
+    return f"family_{variant}_{int(seed):05d}.xml"
+
+
+def write_family(out_dir: Path, n: int, seed0: int = 0, variant: str = "train") -> list[Path]:
+    """Write members ``seed0 .. seed0 + n - 1`` into ``out_dir`` (for ``glowsim render``)."""
+    from glowsim.io import ensure_writable_dir
+
+    out = ensure_writable_dir(Path(out_dir))
+    return [write_family_scene(m.seed, out / family_filename(m.seed, variant), variant)
+            for m in list_family(n, seed0, variant)]

@@ -1,0 +1,235 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!--
+  glowsim benchmark scene: a cluttered table in a dark room, backlit by a strong tube lamp lying on
+  the table among the objects and shining up at the wrist camera (after Lind et al., "Making the
+  Flow Glow", IROS 2024). Convention: docs/scene-authoring.md (metres, +z up, table top z = 0,
+  clutter around the origin; object ids are class names, `class__tag` for a second instance).
+
+  Parameters (pass them with glowsim; only these are accepted):
+    ambient        grey radiance of the weak ambient light of a room with blacked-out windows
+    lamp_radiance  grey radiance of the tube lamp's surface (calibrated in the sensor-model issue);
+                   the lamp is ~1e4 times as bright as an object lit by the ambient light alone
+  The apple and the mouse lie right next to the lamp, as on the robot, where neither was ever
+  detected. No sensor and no integrator: glowsim builds each view's sensor and path tracer.
+-->
+<scene version="3.0.0">
+    <default name="ambient" value="0.02"/>
+    <default name="lamp_radiance" value="100"/>
+
+    <!-- ambient: a dark room; the only other light is the lamp. The low sampling weight spends
+         most light samples on the lamp (the noisy part; the ambient is found by BSDF sampling)
+         and does not change the expected image. -->
+    <emitter type="constant" id="ambient_light">
+        <rgb name="radiance" value="$ambient"/>
+        <float name="sampling_weight" value="0.1"/>
+    </emitter>
+
+    <!-- ======================================================================== scenery -->
+    <shape type="rectangle" id="table">
+        <transform name="to_world">
+            <scale x="0.6" y="0.4" z="1"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.35"/>
+            <!-- one texture tile is 40 x 40 cm: four 10 cm planks -->
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/table_wood.png"/>
+                <transform name="to_uv">
+                    <scale x="3" y="2"/>
+                </transform>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="rectangle" id="floor">
+        <transform name="to_world">
+            <scale x="3" y="3" z="1"/>
+            <translate z="-0.75"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.2"/>
+        </bsdf>
+    </shape>
+
+    <!-- the strong tube lamp, lying on the table along x through the origin -->
+    <shape type="ply" id="lamp">
+        <string name="filename" value="meshes/lamp_tube.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="0"/>
+            <translate x="0" y="0" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.8"/>
+        </bsdf>
+        <emitter type="area">
+            <rgb name="radiance" value="$lamp_radiance"/>
+        </emitter>
+    </shape>
+
+    <!-- distractors (scenery) -->
+    <shape type="ply" id="plate">
+        <string name="filename" value="meshes/plate.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="0"/>
+            <translate x="0.26" y="-0.23" z="0"/>
+        </transform>
+        <bsdf type="plastic">
+            <rgb name="diffuse_reflectance" value="0.85, 0.85, 0.82"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="wooden_block">
+        <string name="filename" value="meshes/wooden_block.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="25"/>
+            <translate x="-0.27" y="0.16" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/table_wood.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="marker_card">
+        <string name="filename" value="meshes/marker_card.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="-8"/>
+            <translate x="0.27" y="0.225" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/marker_card.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <!-- ======================================================================== objects -->
+    <!-- next to the lamp: the apple (north side) and the mouse (south side) -->
+    <shape type="ply" id="apple">
+        <string name="filename" value="meshes/apple.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="30"/>
+            <translate x="0.05" y="0.062" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.25"/>
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/apple.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="mouse">
+        <string name="filename" value="meshes/mouse.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="180"/>
+            <translate x="-0.06" y="-0.052" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.3"/>
+            <rgb name="diffuse_reflectance" value="0.03, 0.03, 0.035"/>
+        </bsdf>
+    </shape>
+
+    <!-- the rest of the clutter, further from the lamp -->
+    <shape type="ply" id="cup">
+        <string name="filename" value="meshes/cup.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="200"/>
+            <translate x="0.15" y="-0.085" z="0"/>
+        </transform>
+        <!-- glazed ceramic mug: smooth plastic over the glaze texture -->
+        <bsdf type="plastic">
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/cup.png"/>
+            </texture>
+            <float name="int_ior" value="1.5"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="banana">
+        <string name="filename" value="meshes/banana.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="10"/>
+            <translate x="-0.085" y="0.13" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.45"/>
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/banana.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="book">
+        <string name="filename" value="meshes/book.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="4"/>
+            <translate x="0.0" y="-0.22" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.3"/>
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/book_cover.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="fork">
+        <string name="filename" value="meshes/fork.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="172"/>
+            <translate x="0.075" y="0.188" z="0"/>
+        </transform>
+        <bsdf type="roughconductor">
+            <string name="material" value="Al"/>
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.15"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="spoon">
+        <string name="filename" value="meshes/spoon.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="10"/>
+            <translate x="0.215" y="0.09" z="0"/>
+        </transform>
+        <bsdf type="roughconductor">
+            <string name="material" value="Al"/>
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.12"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="scissors">
+        <string name="filename" value="meshes/scissors.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="165"/>
+            <translate x="-0.235" y="-0.095" z="0"/>
+        </transform>
+        <!-- blades and screw (mask 0) rough chromium; arms and rings (mask 1) red plastic -->
+        <bsdf type="blendbsdf">
+            <texture type="bitmap" name="weight">
+                <string name="filename" value="textures/scissors_material.png"/>
+                <string name="filter_type" value="nearest"/>
+                <boolean name="raw" value="true"/>
+            </texture>
+            <bsdf type="roughconductor">
+                <string name="material" value="Cr"/>
+                <string name="distribution" value="ggx"/>
+                <float name="alpha" value="0.12"/>
+            </bsdf>
+            <bsdf type="roughplastic">
+                <string name="distribution" value="ggx"/>
+                <float name="alpha" value="0.3"/>
+                <rgb name="diffuse_reflectance" value="0.45, 0.03, 0.03"/>
+            </bsdf>
+        </bsdf>
+    </shape>
+</scene>

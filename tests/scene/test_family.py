@@ -1,0 +1,258 @@
+"""The scene family generator (glowsim.scene.family) and the benchmark scene
+(scenes/tabletop_backlit.xml): determinism, the id convention, placement without overlaps, and
+that the scenes load in Mitsuba and hold what they should."""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from glowsim.errors import UserError
+from glowsim.paths import REPO_ROOT, SCENES_DIR
+from glowsim.scene import family as fam
+from glowsim.scene.classes import DEFAULT_CLASSES, parse_shape_id
+
+BENCH = SCENES_DIR / "tabletop_backlit.xml"
+VARIANTS = ("train", "ood")
+
+
+# ------------------------------------------------------------------------------------ helpers
+def _load(path):
+    from glowsim.scene.load import load_scene
+
+    return load_scene(path)
+
+
+def _world_hulls(scene, skip=("table", "floor")):
+    """Convex footprints (xy) of every mesh in a loaded Mitsuba scene, by shape id."""
+    out = {}
+    for shape in scene.shapes():
+        if shape.id() in skip or not shape.is_mesh():
+            continue
+        v = np.array(shape.vertex_positions_buffer(), dtype=np.float64).reshape(-1, 3)
+        out[shape.id()] = (fam.convex_hull_2d(v[:, :2]), v)
+    return out
+
+
+def _gap(a, b):
+    """Largest separation of two convex polygons along their edge normals (< 0: they overlap)."""
+    best = -math.inf
+    for poly in (a, b):
+        e = np.roll(poly, -1, axis=0) - poly
+        n = np.stack([e[:, 1], -e[:, 0]], axis=1)
+        n = n / np.linalg.norm(n, axis=1, keepdims=True)
+        pa, pb = a @ n.T, b @ n.T
+        best = max(best, float(np.max(np.maximum(pb.min(0) - pa.max(0), pa.min(0) - pb.max(0)))))
+    return best
+
+
+# -------------------------------------------------------------------------------- geometry
+def test_convex_overlap_and_hull():
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    hull = fam.convex_hull_2d(np.vstack([sq, [[0.5, 0.5], [0.2, 0.7]]]))
+    assert len(hull) == 4 and math.isclose(fam.polygon_area(hull), 1.0)
+    assert fam.convex_overlap(sq, sq + [0.5, 0.5])
+    assert not fam.convex_overlap(sq, sq + [1.01, 0])
+    assert fam.convex_overlap(sq, sq + [1.01, 0], margin=0.02)   # closer than the margin
+    moved = fam.place_hull(sq, 2.0, 0.0, 90.0)
+    assert np.allclose(moved.min(0), [1.0, 0.0]) and np.allclose(moved.max(0), [2.0, 1.0])
+
+
+# ----------------------------------------------------------------------------- determinism
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_same_seed_same_bytes(tmp_path, variant):
+    a = fam.family_scene_xml(7, variant)
+    b = fam.family_scene_xml(7, variant)
+    assert a == b
+    p1 = fam.write_family_scene(7, tmp_path / "a.xml", variant)
+    p2 = fam.write_family_scene(7, tmp_path / "b.xml", variant)
+    assert p1.read_bytes() == p2.read_bytes() == a.encode()
+
+
+def test_same_bytes_in_a_fresh_process():
+    code = ("import hashlib; from glowsim.scene.family import family_scene_xml as f; "
+            "print(hashlib.sha256((f(11) + f(3, 'ood')).encode()).hexdigest())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=REPO_ROOT, timeout=120, check=True).stdout.strip()
+    here = hashlib.sha256((fam.family_scene_xml(11) + fam.family_scene_xml(3, "ood")).encode())
+    assert out == here.hexdigest()
+
+
+def test_no_global_random_state():
+    np.random.seed(1)
+    before = np.random.get_state()[1].copy()
+    x1 = fam.family_scene_xml(5)
+    after = np.random.get_state()[1]
+    assert np.array_equal(before, after), "the generator must not touch numpy's global state"
+    np.random.seed(999)
+    assert fam.family_scene_xml(5) == x1
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_different_seeds_differ(variant):
+    xmls = [fam.family_scene_xml(s, variant) for s in range(12)]
+    assert len(set(xmls)) == len(xmls)
+    layouts = {tuple((p.shape_id, p.x, p.y) for p in fam.family_layout(s, variant)) for s in range(12)}
+    assert len(layouts) == 12
+
+
+def test_write_family(tmp_path):
+    paths = fam.write_family(tmp_path / "fam", 3, seed0=4, variant="ood")
+    assert [p.name for p in paths] == [fam.family_filename(s, "ood") for s in (4, 5, 6)]
+    assert paths[1].read_text(encoding="utf-8") == fam.family_scene_xml(5, "ood")
+
+
+def test_variants_differ():
+    assert fam.family_scene_xml(0, "train") != fam.family_scene_xml(0, "ood")
+
+
+def test_bad_arguments():
+    with pytest.raises(UserError):
+        fam.family_scene_xml(0, "nonsense")
+    with pytest.raises(UserError):
+        fam.family_scene_xml(-1)
+    with pytest.raises(UserError):
+        fam.list_family(-2)
+
+
+# ------------------------------------------------------------------------------- contents
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_members_follow_the_convention(variant):
+    members = fam.list_family(40, seed0=0, variant=variant)
+    assert [m.seed for m in members] == list(range(40))
+    n_classes, dup = set(), False
+    for m in members:
+        assert str(m).startswith(f"{variant} seed {m.seed}:")
+        for sid in m.shape_ids:
+            info = parse_shape_id(sid)
+            assert info.category in DEFAULT_CLASSES and info.warning is None, sid
+        for sid in m.distractors:
+            info = parse_shape_id(sid)
+            assert info.category is None and info.warning is None, sid
+        assert 3 <= len(m.classes) <= 8
+        dup |= len(m.classes) < len(m.shape_ids)
+        n_classes.add(len(m.classes))
+        if variant == "train":
+            assert len(m.distractors) <= 3
+            xml = fam.family_scene_xml(m.seed, variant)
+            assert "lamp_tube" not in xml and 'id="lamp"' not in xml
+    assert dup, "some members should hold two instances of a class (cup__2)"
+    assert len(n_classes) >= 4, "the number of classes per member should vary"
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_no_overlapping_footprints(variant):
+    for seed in range(40):
+        placed = fam.family_layout(seed, variant)
+        for a, b in itertools.combinations(placed, 2):
+            assert not fam.convex_overlap(a.hull, b.hull), (variant, seed, a.shape_id, b.shape_id)
+
+
+@pytest.mark.parametrize("variant,seed", [("train", 0), ("train", 1), ("ood", 0), ("ood", 2)])
+def test_member_loads_in_mitsuba(tmp_path, variant, seed):
+    path = fam.write_family_scene(seed, tmp_path / f"{variant}_{seed}.xml", variant)
+    member = fam.family_member(seed, variant)
+    loaded = _load(path)
+    assert not loaded.warnings
+    assert sorted(o.shape_id for o in loaded.objects) == sorted(member.shape_ids)
+    assert "table" in loaded.scenery and set(member.distractors) <= set(loaded.scenery)
+    assert any("ceiling_light" in e for e in loaded.emitters)
+    assert {"ambient", "ceiling_radiance"} <= set(loaded.spec.defaults)
+    # the footprints Mitsuba builds from the XML are the ones the layout checked
+    hulls = _world_hulls(loaded.scene, skip=("table", "floor", "ceiling_light",
+                                             "ceiling_light_2", "wall_1", "wall_2", "wall_3"))
+    for p in fam.family_layout(seed, variant):
+        h, v = hulls[p.shape_id]
+        assert abs(v[:, 2].min()) < 1e-4, "objects rest on the table"
+        assert np.allclose(h.min(0), p.hull.min(0), atol=2e-4)
+        assert np.allclose(h.max(0), p.hull.max(0), atol=2e-4)
+    for (a, (ha, _)), (b, (hb, _)) in itertools.combinations(hulls.items(), 2):
+        assert _gap(ha, hb) > 0, (a, b)
+
+
+# -------------------------------------------------------------------------- benchmark scene
+@pytest.fixture(scope="module")
+def bench():
+    return _load(BENCH)
+
+
+def test_benchmark_has_each_class_once(bench):
+    cats = sorted(o.category for o in bench.objects)
+    assert cats == sorted(DEFAULT_CLASSES)
+    assert not bench.warnings
+    assert {"table", "lamp", "plate", "wooden_block", "marker_card"} <= set(bench.scenery)
+
+
+def test_benchmark_lamp_is_an_emitter(bench):
+    lamp = [s for s in bench.scene.shapes() if s.id() == "lamp"]
+    assert len(lamp) == 1 and lamp[0].emitter() is not None
+    d = bench.spec.defaults
+    assert {"lamp_radiance", "ambient"} <= set(d)
+    assert float(d["lamp_radiance"]) >= 1e3 * float(d["ambient"])
+    assert not bench.spec.has_integrator
+
+
+def test_benchmark_layout(bench):
+    hulls = _world_hulls(bench.scene)
+    for (a, (ha, _)), (b, (hb, _)) in itertools.combinations(hulls.items(), 2):
+        assert _gap(ha, hb) > 0.002, f"{a} and {b} touch or interpenetrate"
+    for sid, (_, v) in hulls.items():
+        assert abs(v[:, 2].min()) < 1e-4, f"{sid} does not rest on the table"
+    objects = [o.shape_id for o in bench.objects]
+    gaps = sorted((_gap(hulls[s][0], hulls["lamp"][0]), s) for s in objects)
+    assert {gaps[0][1], gaps[1][1]} == {"apple", "mouse"}, "apple and mouse lie next to the lamp"
+    assert gaps[1][0] < 0.02
+
+
+def test_benchmark_lamp_in_view(bench):
+    from glowsim.scene.views import D435_FOV_X_DEG, sample_views
+
+    v = _world_hulls(bench.scene)["lamp"][1]
+    pts = np.hstack([v, np.ones((len(v), 1))])
+    tx = math.tan(math.radians(D435_FOV_X_DEG) / 2)
+    ty = tx * 480 / 640
+    seen = 0
+    poses = sample_views(100, seed=0)
+    for pose in poses:
+        c = (np.linalg.inv(pose.look_at_matrix()) @ pts.T).T
+        inside = (c[:, 2] > 0) & (np.abs(c[:, 0]) < tx * c[:, 2]) & (np.abs(c[:, 1]) < ty * c[:, 2])
+        seen += inside.mean() > 0.3
+    assert seen >= 0.8 * len(poses)
+
+
+def test_benchmark_lamp_outshines_objects(bench):
+    """A tiny render from above: the lamp is orders of magnitude brighter than the clutter."""
+    import mitsuba as mi
+
+    sensor = mi.load_dict({
+        "type": "perspective", "fov": 55.0,
+        "to_world": mi.ScalarTransform4f().look_at(origin=[0.2, 0.05, 0.35], target=[0, 0, 0], up=[0, 0, 1]),
+        "film": {"type": "hdrfilm", "width": 48, "height": 36, "rfilter": {"type": "box"},
+                 "component_format": "float32"},
+        "sampler": {"type": "independent", "sample_count": 4}})
+    img = np.array(mi.render(bench.scene, sensor=sensor, spp=4,
+                             integrator=mi.load_dict({"type": "path", "max_depth": 4}))).mean(-1)
+    lamp = float(bench.spec.defaults["lamp_radiance"])
+    assert img.max() > 0.3 * lamp
+    assert np.median(img) < 1e-2 * lamp
+
+
+# ------------------------------------------------------------------------------ the docs example
+def test_worked_example_in_the_docs_loads(tmp_path):
+    import re
+
+    text = (REPO_ROOT / "docs" / "scene-authoring.md").read_text(encoding="utf-8")
+    xml = re.search(r"```xml\n(.*?)```", text, re.S).group(1)
+    path = tmp_path / "my.xml"
+    path.write_text(xml, encoding="utf-8")
+    loaded = _load(path)
+    assert sorted(o.shape_id for o in loaded.objects) == ["apple__1", "apple__2", "cup", "fork"]
+    assert not loaded.warnings
+    hulls = _world_hulls(loaded.scene, skip=("table", "ceiling_light"))
+    for (a, (ha, _)), (b, (hb, _)) in itertools.combinations(hulls.items(), 2):
+        assert _gap(ha, hb) > 0, (a, b)
