@@ -47,9 +47,31 @@ def scene_check(scene_xml: Path) -> None:
     click.echo(check_scene_report(scene_xml))
 
 
+@scene.command("family")
+@click.option("--count", type=int, default=10, show_default=True, help="members to list")
+@click.option("--seed0", type=int, default=0, show_default=True, help="first member's seed")
+@click.option("--variant", type=click.Choice(["train", "ood"]), default="train", show_default=True)
+@click.option("--write", "write_dir", type=click.Path(path_type=Path), default=None,
+              help="also write the members' XML files into this folder")
+def scene_family(count: int, seed0: int, variant: str, write_dir: Path | None) -> None:
+    """List (and optionally write) members of the in-distribution scene family by seed.
+
+    Render one with `glowsim render family:SEED ...` (or `family-ood:SEED`)."""
+    from glowsim.scene.family import list_family, write_family
+    from glowsim.io import ensure_writable_dir
+
+    if count <= 0:
+        raise UserError(f"--count must be positive, got {count}")
+    for member in list_family(count, seed0=seed0, variant=variant):
+        click.echo(member.description)
+    if write_dir is not None:
+        paths = write_family(ensure_writable_dir(write_dir), count, seed0=seed0, variant=variant)
+        click.echo(f"wrote {len(paths)} scene files to {write_dir}")
+
+
 # --------------------------------------------------------------------------------------- render
 @cli.command()
-@click.argument("scene_xml", type=click.Path(path_type=Path))
+@click.argument("scene_xml", metavar="SCENE", type=click.Path(path_type=Path))
 @click.option("--views", type=int, default=8, show_default=True, help="number of camera poses")
 @click.option("--seed", type=int, default=0, show_default=True, help="seed of the pose sampler and renderer")
 @click.option("--spp", type=int, default=64, show_default=True, help="samples per pixel")
@@ -60,7 +82,8 @@ def scene_check(scene_xml: Path) -> None:
 @click.option("--no-cache", is_flag=True, help="render even when the cache has the view")
 def render(scene_xml: Path, views: int, seed: int, spp: int, resolution: str, out: Path,
            variant: str | None, max_depth: int, no_cache: bool) -> None:
-    """Render SCENE_XML to linear HDR with exact ground truth from VIEWS sampled poses."""
+    """Render SCENE (a .xml file, or family:SEED / family-ood:SEED) to linear HDR with exact
+    ground truth from VIEWS sampled poses."""
     from glowsim.scene.render import render_command
 
     render_command(scene_xml, views=views, seed=seed, spp=spp, resolution=resolution, out=out,
@@ -68,6 +91,94 @@ def render(scene_xml: Path, views: int, seed: int, spp: int, resolution: str, ou
 
 
 # ---- further commands (sensor, perception, bench) are registered below this line ----
+
+
+# -------------------------------------------------------------------------------------- capture
+@cli.command()
+@click.argument("hdr", type=click.Path(path_type=Path))
+@click.option("--set", "settings", multiple=True, metavar="NAME=VALUE",
+              help="a camera option over the defaults, e.g. --set exposure=300 (repeatable)")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="output PNG")
+@click.option("--auto", is_flag=True, help="auto-exposure and auto white balance on")
+@click.option("--seed", type=int, default=0, show_default=True, help="noise seed of the frame")
+@click.option("--preset", "preset_name", default="d435", show_default=True,
+              help="sensor preset (d435, ideal)")
+def capture(hdr: Path, settings: tuple[str, ...], out: Path, auto: bool, seed: int,
+            preset_name: str) -> None:
+    """Capture HDR (an EXR from `glowsim render`) as the D435 would; print the options used."""
+    from glowsim.sensor.commands import capture_command
+
+    click.echo(capture_command(hdr, settings, out, auto=auto, seed=seed, preset_name=preset_name))
+
+
+# ----------------------------------------------------------------------------- data (perception)
+@cli.group()
+def data() -> None:
+    """In-distribution training data for the detector and the flow."""
+
+
+@data.command("make")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="output folder")
+@click.option("--images", type=int, required=True, help="number of images (train + val)")
+@click.option("--seed", type=int, default=0, show_default=True, help="root seed of scenes, views and captures")
+@click.option("--views-per-scene", type=int, default=8, show_default=True, help="views rendered per family member")
+@click.option("--spp", type=int, default=16, show_default=True, help="samples per pixel at 640x480")
+@click.option("--resolution", default="320x240", show_default=True, help="stored WIDTHxHEIGHT (captures are made at twice this)")
+@click.option("--val-fraction", type=float, default=0.1, show_default=True, help="fraction of scenes held out")
+def data_make(out: Path, images: int, seed: int, views_per_scene: int, spp: int, resolution: str,
+              val_fraction: float) -> None:
+    """Render and capture family scenes: 8-bit PNGs and COCO train/val annotations in OUT."""
+    from glowsim.perception.commands import data_make_command
+
+    data_make_command(out, images, seed, views_per_scene, spp, resolution, val_fraction)
+
+
+# ---------------------------------------------------------------------------- train (perception)
+@cli.group()
+def train() -> None:
+    """Train the detector and the normalizing flow (writes assets/models by default)."""
+
+
+def _train_options(f):
+    f = click.option("--data", "data_dir", type=click.Path(path_type=Path), required=True,
+                     help="data set folder from `glowsim data make`")(f)
+    f = click.option("--out", "out", type=click.Path(path_type=Path), default=None,
+                     help="weights folder (default: assets/models)")(f)
+    f = click.option("--seed", type=int, default=0, show_default=True)(f)
+    f = click.option("--tiny", is_flag=True, help="CI mode: 8+8 images, one epoch; needs --out")(f)
+    f = click.option("--device", default="cpu", show_default=True, help="torch device (cpu, cuda)")(f)
+    return click.option("--threads", type=int, default=None, help="torch CPU threads")(f)
+
+
+@train.command("detector")
+@_train_options
+@click.option("--epochs", type=int, default=60, show_default=True)
+@click.option("--batch-size", type=int, default=16, show_default=True)
+@click.option("--lr", type=float, default=2e-3, show_default=True)
+def train_detector_cmd(data_dir: Path, out: Path | None, seed: int, tiny: bool, device: str,
+                       threads: int | None, epochs: int, batch_size: int, lr: float) -> None:
+    """Train the CenterNet-style detector; report pycocotools mAP on the validation split."""
+    from glowsim.perception.commands import train_detector_command
+
+    train_detector_command(data_dir, out, epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
+                           tiny=tiny, device=device, threads=threads)
+
+
+@train.command("flow")
+@_train_options
+@click.option("--detector", "detector", type=click.Path(path_type=Path), default=None,
+              help="detector weights whose features are modelled (default: OUT/detector.pt)")
+@click.option("--epochs", type=int, default=200, show_default=True)
+@click.option("--batch-size", type=int, default=128, show_default=True)
+@click.option("--lr", type=float, default=1e-4, show_default=True)
+def train_flow_cmd(data_dir: Path, out: Path | None, seed: int, tiny: bool, device: str,
+                   threads: int | None, detector: Path | None, epochs: int, batch_size: int,
+                   lr: float) -> None:
+    """Train the normalizing flow on detector features; report held-out log-likelihood."""
+    from glowsim.perception.commands import train_flow_command
+
+    train_flow_command(data_dir, out, detector_path=detector, epochs=epochs, batch_size=batch_size,
+                       lr=lr, seed=seed, tiny=tiny, device=device, threads=threads)
 
 
 # ------------------------------------------------------------------------------- bench (issue 5)
@@ -118,6 +229,27 @@ def report_cmd(folder: Path, view: int | None) -> None:
     from glowsim.bench.report import report_command
 
     report_command(folder, view)
+
+
+@cli.command("verify")
+@click.option("--protocol", "protocol", default="ci", show_default=True,
+              help="protocol name or path")
+@click.option("--golden", "golden", type=click.Path(path_type=Path), default=None,
+              help="golden result (default: benchmarks/golden/PROTOCOL.json)")
+@click.option("--update", is_flag=True, help="rewrite the golden file on purpose; say what changed")
+@click.option("--out", "out", type=click.Path(path_type=Path), default=None,
+              help="keep the run in this folder (default: a temporary one, removed afterwards)")
+@click.option("--jobs", type=int, default=1, show_default=True, help="worker processes")
+@click.option("--no-progress", is_flag=True, help="no progress bar")
+def verify_cmd(protocol: str, golden: Path | None, update: bool, out: Path | None, jobs: int,
+               no_progress: bool) -> None:
+    """Run a protocol and compare counts, chosen options and final-image hashes with a golden
+    result; exit 1 and name every difference when they differ."""
+    from glowsim.bench.verify import verify_command
+
+    status = verify_command(protocol, golden, update, out, jobs=jobs, progress=not no_progress)
+    if status:
+        sys.exit(status)
 
 
 def main(argv: list[str] | None = None) -> int:

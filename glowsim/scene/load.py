@@ -99,9 +99,34 @@ def _fov_from_sensor(root: ET.Element) -> float | None:
     return None
 
 
+FAMILY_PREFIXES = {"family": "train", "family-ood": "ood"}
+
+
+def resolve_scene_arg(scene: Path | str) -> Path:
+    """A scene argument is a path, or `family:SEED` / `family-ood:SEED`, a member of the
+    in-distribution (or OOD) family, written to the cache on first use."""
+    text = str(scene)
+    prefix, sep, seed_text = text.partition(":")
+    if sep and prefix in FAMILY_PREFIXES and not Path(text).exists():
+        from glowsim.paths import cache_dir
+        from glowsim.scene.family import family_filename, write_family_scene
+
+        try:
+            seed = int(seed_text)
+        except ValueError:
+            raise UserError(f"bad family member {text!r}", "write family:SEED with an integer "
+                            "seed, e.g. family:17 or family-ood:3") from None
+        variant = FAMILY_PREFIXES[prefix]
+        path = cache_dir() / "family" / family_filename(seed, variant)
+        if not path.exists():
+            write_family_scene(seed, path, variant=variant)
+        return path
+    return Path(scene)
+
+
 def read_spec(scene_path: Path | str) -> SceneSpec:
     """Parse the XML (without Mitsuba): defaults, referenced files, hash. Raises UserError."""
-    path = Path(scene_path)
+    path = resolve_scene_arg(scene_path)
     if not path.exists():
         raise UserError(f"scene file {path} does not exist", "check the path")
     if path.is_dir():

@@ -232,6 +232,7 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
     if not poses:
         raise UserError("no views to render", "pass --views 1 or more")
     spec = read_spec(scene_xml)   # fails fast on a bad scene, before anything is written
+    scene_xml = spec.path
     out = ensure_writable_dir(Path(out_dir))
     chosen = select_variant(variant)
     cache = RenderCache(cache_root)
