@@ -252,6 +252,77 @@ def verify_cmd(protocol: str, golden: Path | None, update: bool, out: Path | Non
         sys.exit(status)
 
 
+# ------------------------------------------------------------------------------- bench (issue 5)
+@cli.command("strategies")
+def strategies_cmd() -> None:
+    """List the registered strategies, one line each."""
+    from glowsim.bench.runner import strategies_listing
+
+    click.echo(strategies_listing())
+
+
+@cli.command("bench")
+@click.option("--strategy", "strategy", default=None,
+              help="a strategy, a comma-separated list, or 'all' (default: the paper's four)")
+@click.option("--protocol", "protocol", default=None,
+              help="protocol name (benchmarks/protocols/NAME.toml) or path (default: paper)")
+@click.option("--scene", "scene", type=click.Path(path_type=Path), default=None,
+              help="scene XML instead of the protocol's (default: scenes/tabletop_backlit.xml)")
+@click.option("--out", "out", type=click.Path(path_type=Path), default=None,
+              help="results folder (default: out/bench/PROTOCOL); an interrupted run resumes")
+@click.option("--jobs", type=int, default=1, show_default=True,
+              help="worker processes over views (same results as --jobs 1)")
+@click.option("--threads", type=int, default=1, show_default=True,
+              help="torch threads per worker (part of the run's identity: other bits otherwise)")
+@click.option("--device", default="cpu", show_default=True, help="torch device (cpu, cuda)")
+@click.option("--detector", "detector", type=click.Path(path_type=Path), default=None,
+              help="detector weights (default: assets/models/detector.pt)")
+@click.option("--flow", "flow", type=click.Path(path_type=Path), default=None,
+              help="flow weights (default: assets/models/flow.pt)")
+@click.option("--no-progress", is_flag=True, help="no progress bar")
+def bench_cmd(strategy: str | None, protocol: str | None, scene: Path | None, out: Path | None,
+              jobs: int, threads: int, device: str, detector: Path | None, flow: Path | None,
+              no_progress: bool) -> None:
+    """Run strategies on every view of a protocol; write results.json, table.md, images, figures."""
+    from glowsim.bench.runner import bench_command
+
+    bench_command(strategy=strategy, protocol=protocol, scene=scene, out=out, jobs=jobs,
+                  threads=threads, device=device, detector=detector, flow=flow,
+                  progress=not no_progress)
+
+
+@cli.command("report")
+@click.argument("folder", type=click.Path(path_type=Path))
+@click.option("--view", type=int, default=None, help="the view of the figures (default: the one "
+              "where the strategies differ most)")
+def report_cmd(folder: Path, view: int | None) -> None:
+    """Rebuild table.md and the figures of a bench folder from its results.json alone."""
+    from glowsim.bench.report import report_command
+
+    report_command(folder, view)
+
+
+@cli.command("verify")
+@click.option("--protocol", "protocol", default="ci", show_default=True,
+              help="protocol name or path")
+@click.option("--golden", "golden", type=click.Path(path_type=Path), default=None,
+              help="golden result (default: benchmarks/golden/PROTOCOL.json)")
+@click.option("--update", is_flag=True, help="rewrite the golden file on purpose; say what changed")
+@click.option("--out", "out", type=click.Path(path_type=Path), default=None,
+              help="keep the run in this folder (default: a temporary one, removed afterwards)")
+@click.option("--jobs", type=int, default=1, show_default=True, help="worker processes")
+@click.option("--no-progress", is_flag=True, help="no progress bar")
+def verify_cmd(protocol: str, golden: Path | None, update: bool, out: Path | None, jobs: int,
+               no_progress: bool) -> None:
+    """Run a protocol and compare counts, chosen options and final-image hashes with a golden
+    result; exit 1 and name every difference when they differ."""
+    from glowsim.bench.verify import verify_command
+
+    status = verify_command(protocol, golden, update, out, jobs=jobs, progress=not no_progress)
+    if status:
+        sys.exit(status)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         cli.main(args=argv, prog_name="glowsim", standalone_mode=False)
