@@ -43,7 +43,7 @@ def ground_truth_of(annotations: Sequence[dict], categories: Sequence[str]) -> G
 def assemble_results(config, identity: dict[str, Any], render_dir: Path,
                      views: Sequence[int]) -> dict[str, Any]:
     """Read the items of ``config.strategies`` × ``views``, score them, write results.json."""
-    from glowsim.bench.runner import git_commit, item_path
+    from glowsim.bench.run_folder import git_commit, item_path
     from glowsim.scene.dataset import read_annotations
     from glowsim.strategies.registry import STRATEGIES
 

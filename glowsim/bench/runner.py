@@ -39,21 +39,16 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from glowsim.bench.protocol import Protocol
+from glowsim.bench.run_folder import (ITEM_FORMAT, display_path, identity_hash, image_rel,
+                                      item_done, item_path, prepare_out, run_identity)
 from glowsim.errors import UserError
-from glowsim.io import ensure_writable_dir, write_json_atomic
-from glowsim.paths import REPO_ROOT, cache_dir
+from glowsim.io import write_json_atomic
+from glowsim.paths import cache_dir
 from glowsim.rng import derive_generator, derive_seed
 
-RUN_FORMAT = "glowsim-bench-run/1"
-ITEM_FORMAT = "glowsim-bench-item/1"
 DEFAULT_SCENE = "scenes/tabletop_backlit.xml"
 DEFAULT_COMPONENTS = "glowsim.bench.runner:default_components"
 
-#: Sources whose change can change an item (the identity's ``source_sha256``). The report, the
-#: scoring and the CLI only read items, so changing them never invalidates a run folder.
-_ITEM_SOURCES = ("glowsim/scene", "glowsim/sensor", "glowsim/perception", "glowsim/strategies",
-                 "glowsim/bench/runner.py", "glowsim/bench/protocol.py", "glowsim/rng.py",
-                 "glowsim/bench/camera_time.py")
 
 
 # ----------------------------------------------------------------------------------- settings
@@ -111,112 +106,6 @@ def default_components(config: BenchConfig) -> Components:
 def _resolve(spec: str) -> Callable[..., Any]:
     module, _, name = spec.partition(":")
     return getattr(importlib.import_module(module), name)
-
-
-# ----------------------------------------------------------------------------------- identity
-def source_sha256(paths: Sequence[str] = _ITEM_SOURCES) -> str:
-    """SHA-256 over the package sources that determine an item (path and bytes of each file)."""
-    h = hashlib.sha256()
-    for rel in paths:
-        p = REPO_ROOT / rel
-        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
-        for f in files:
-            if f.is_file():
-                h.update(str(f.relative_to(REPO_ROOT)).encode() + b"\0" + f.read_bytes() + b"\0")
-    return h.hexdigest()
-
-
-def code_version() -> dict[str, Any]:
-    """The package version, a hash of the item-determining sources, and the numeric libraries."""
-    import torch
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        pkg = version("glowsim")
-    except PackageNotFoundError:
-        pkg = "unknown"
-    return {"glowsim": pkg, "source_sha256": source_sha256(), "torch": torch.__version__,
-            "numpy": np.__version__}
-
-
-def git_commit() -> str | None:
-    """The checkout's commit (informational only: uncommitted changes are in source_sha256)."""
-    head = REPO_ROOT / ".git" / "HEAD"
-    try:
-        ref = head.read_text().strip()
-        if ref.startswith("ref: "):
-            return (REPO_ROOT / ".git" / ref[5:]).read_text().strip()
-        return ref
-    except OSError:
-        return None
-
-
-def run_identity(config: BenchConfig, scene_hash: str, components: dict[str, Any]
-                 ) -> dict[str, Any]:
-    """What makes two runs' items interchangeable; ``run.json`` holds it."""
-    return {"format": RUN_FORMAT, "protocol": config.protocol.to_dict(),
-            "scene": display_path(config.scene), "scene_hash": scene_hash,
-            "code": code_version(), "components": components,
-            "torch_threads": int(config.threads), "device": str(config.device),
-            "renders": None if config.renders is None else display_path(config.renders)}
-
-
-def identity_hash(identity: dict[str, Any]) -> str:
-    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
-
-
-def display_path(path: Path | str) -> str:
-    p = Path(path)
-    try:
-        return str(p.resolve().relative_to(REPO_ROOT))
-    except ValueError:
-        return str(p)
-
-
-def _differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
-    out = []
-    if old.get("protocol") != new["protocol"]:
-        a, b = old.get("protocol") or {}, new["protocol"]
-        keys = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
-        out.append(f"protocol {a.get('name')!r} (differs in {', '.join(keys)}), "
-                   f"not {b.get('name')!r}")
-    if old.get("scene") != new["scene"] or old.get("scene_hash") != new["scene_hash"]:
-        out.append(f"scene {old.get('scene')} ({str(old.get('scene_hash'))[:12]}), not "
-                   f"{new['scene']} ({new['scene_hash'][:12]})")
-    oc, nc = old.get("code") or {}, new["code"]
-    for key in nc:
-        if oc.get(key) != nc[key]:
-            what = "glowsim sources" if key == "source_sha256" else key
-            out.append(f"another code version ({what} {str(oc.get(key))[:12]}, now "
-                       f"{str(nc[key])[:12]})")
-    for key in ("components", "torch_threads", "device", "renders", "format"):
-        if old.get(key) != new[key]:
-            out.append(f"other {key.replace('_', ' ')} ({old.get(key)!r}, now {new[key]!r})")
-    return out
-
-
-def prepare_out(out: Path, identity: dict[str, Any]) -> None:
-    """Create ``out`` or check that it belongs to this run; refuse a folder made by another."""
-    out = Path(out)
-    run_file = out / "run.json"
-    if run_file.exists():
-        try:
-            old = json.loads(run_file.read_text())
-        except ValueError:
-            raise UserError(f"{run_file} is damaged, so {out} cannot be resumed safely",
-                            "choose another --out folder, or delete this one") from None
-        diff = _differences(old, identity)
-        if diff:
-            raise UserError(f"{out} holds results of {diff[0]}"
-                            + (f" and {len(diff) - 1} more difference(s)" if len(diff) > 1 else "")
-                            + "; they are never mixed",
-                            "choose another --out folder, or delete this one to start again")
-        return
-    if out.exists() and any(out.iterdir()):
-        raise UserError(f"{out} is not empty and holds no glowsim run (no run.json)",
-                        "choose an empty or new --out folder")
-    ensure_writable_dir(out)
-    write_json_atomic(run_file, identity)
 
 
 # ------------------------------------------------------------------------------------- views
@@ -329,23 +218,6 @@ class RunContext:
 
 
 # --------------------------------------------------------------------------------- one item
-def item_path(out: Path, strategy: str, view: int) -> Path:
-    return Path(out) / "items" / strategy / f"view_{view:03d}.json"
-
-
-def image_rel(strategy: str, view: int, suffix: str = "") -> str:
-    return f"images/{strategy}/view_{view:03d}{suffix}.png"
-
-
-def item_done(out: Path, strategy: str, view: int, run_id: str) -> bool:
-    path = item_path(out, strategy, view)
-    try:
-        item = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return False
-    return item.get("format") == ITEM_FORMAT and item.get("run") == run_id
-
-
 class Worker:
     """Runs items in one process: holds the components and the last prepared views."""
 
@@ -452,6 +324,7 @@ def torch_settings(threads: int) -> Iterator[None]:
     old_threads = torch.get_num_threads()
     old_det = torch.are_deterministic_algorithms_enabled()
     old_warn = torch.is_deterministic_algorithms_warn_only_enabled()
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")   # deterministic cuBLAS
     torch.set_num_threads(int(threads))
     torch.use_deterministic_algorithms(True, warn_only=True)
     try:
@@ -466,10 +339,11 @@ _WORKER: Worker | None = None
 
 def _init_worker(config: BenchConfig, render_dir: str, run_id: str) -> None:
     global _WORKER
-    import torch
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and stops us
     os.environ.setdefault("OMP_NUM_THREADS", str(config.threads))
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")   # deterministic cuBLAS
+    import torch
+
     torch.set_num_threads(int(config.threads))
     torch.use_deterministic_algorithms(True, warn_only=True)
     _WORKER = Worker(config, Path(render_dir), run_id)

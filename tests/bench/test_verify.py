@@ -94,3 +94,26 @@ def test_cli_exits_one_on_a_difference(monkeypatch, tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["verify", "--protocol", "ci", "--golden", str(tmp_path / "g.json")])
     assert exc.value.code == 1
+
+
+def test_capture_twice_gives_identical_bytes(tmp_path):
+    camera_mod = pytest.importorskip("glowsim.sensor.camera")
+    from glowsim.sensor.params import CameraParams
+
+    hdr = bench_fakes.write_renders(tmp_path / "r", n_views=1)
+    from glowsim.scene.dataset import load_render
+
+    (view,) = load_render(hdr)
+    params = [CameraParams.default(), CameraParams.default().replace(exposure=400, gain=10,
+                                                                     backlight_compensation=1),
+              CameraParams.default().replace(auto_exposure=True, auto_white_balance=True)]
+    shots = []
+    for _ in range(2):
+        cam = camera_mod.Camera("d435")
+        cap = cam.capture(cam.prepare(view.hdr), params, [5, 6, 7])
+        shots.append((cap.images.numpy().tobytes(), [p.to_dict() for p in cap.effective]))
+    assert shots[0] == shots[1]
+    other = camera_mod.Camera("d435")
+    again = other.capture(other.prepare(view.hdr), params, [5, 6, 8]).images.numpy()
+    assert again[:2].tobytes() == shots[0][0][:len(again[:2].tobytes())]
+    assert again[2].tobytes() != shots[0][0][len(again[:2].tobytes()):]    # another noise draw
