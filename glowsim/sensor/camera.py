@@ -1,0 +1,294 @@
+"""The camera: linear HDR radiance → the 8-bit image the D435 RGB camera would deliver.
+
+    cam = Camera("d435")
+    view = cam.prepare(hdr)                         # once per view: glare, vignetting, mosaic
+    cap = cam.capture(view, [p1, p2, p3], seed=[0, 1, 2])
+    cap.images                                      # uint8 (3, 3, H, W); cap.effective: options used
+
+`capture_float` is the differentiable twin: it takes options as a (B, n) tensor in option units and
+returns float images in [0, 1] whose forward values equal `capture(...).images / 255`.
+"""
+from __future__ import annotations
+
+import numbers
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+import torch
+
+import torch.nn.functional as F
+
+from glowsim.sensor import auto as auto_mod
+from glowsim.sensor import pipeline
+from glowsim.sensor.errors import SensorInputError
+from glowsim.sensor.isp import tone_epsilon
+from glowsim.sensor.ops import ste_floor
+from glowsim.sensor.optics import optics_forward
+from glowsim.sensor.params import OPTION_NAMES, OPTIONS, CameraParams, option
+from glowsim.sensor.pixel import electron_rate, mosaic
+from glowsim.sensor.presets import SensorConfig, preset
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedView:
+    """The option-independent part of a capture of one view, computed once by `Camera.prepare`.
+
+    `phi` is the electron rate (e⁻/s) at each sensor site, with glare, vignetting and fixed-
+    pattern noise in it: RGGB planes (4, H/2 + 2M, W/2 + 2M) for a mosaic sensor, (3, H + 2M,
+    W + 2M) otherwise, with a margin of M replicated samples per side for demosaicking and
+    sharpening. `preview` is the subsampled copy (same margin) the auto modes meter.
+    """
+
+    phi: torch.Tensor
+    preview: torch.Tensor
+    height: int
+    width: int
+    margin: int
+    config: SensorConfig
+
+
+@dataclass(frozen=True)
+class Capture:
+    images: torch.Tensor                 # uint8 (B, 3, H, W)
+    effective: list[CameraParams]        # the options each image was taken with (after auto modes)
+    seeds: tuple[int, ...]
+
+
+class Camera:
+    """A D435-like RGB camera with a fixed sensor configuration (preset name or `SensorConfig`)."""
+
+    def __init__(self, preset_or_config: str | SensorConfig = "d435",
+                 device: str | torch.device = "cpu", workers: int | None = None) -> None:
+        """workers: CPU threads for `capture` (default: torch.get_num_threads() at each call)."""
+        self.config = preset(preset_or_config) if isinstance(preset_or_config, str) else preset_or_config
+        if not isinstance(self.config, SensorConfig):
+            raise SensorInputError(f"Camera takes a preset name or a SensorConfig, got {preset_or_config!r}")
+        self.device = torch.device(device)
+        self.workers = workers
+
+    # ------------------------------------------------------------------------------- per view
+    def prepare(self, hdr: np.ndarray | torch.Tensor, focal_px: float | None = None) -> PreparedView:
+        """Do the option-independent work for one view: radiance → camera raw → PSF and vignetting
+        → colour mosaic → electron rate with fixed-pattern noise.
+
+        hdr: float linear RGB radiance, numpy (H, W, 3) or torch (3, H, W). focal_px: the focal
+        length in pixels (default: the D435's, scaled to the width).
+        """
+        rgb = _as_chw(hdr).to(self.device)
+        cam = torch.as_tensor(self.config.isp.camera_matrix, dtype=torch.float32, device=self.device)
+        raw = torch.einsum("ij,jhw->ihw", cam, rgb).clamp_min(0.0)
+        return self.prepare_irradiance(optics_forward(raw, self.config.optics, focal_px))
+
+    def prepare_irradiance(self, irr: torch.Tensor) -> PreparedView:
+        """The sensor part of `prepare`, from sensor-plane irradiance in camera-raw channels
+        (3, H, W) (radiance after the optics; the calibration mixes glare variants here)."""
+        cfg = self.config
+        if cfg.pixel.cfa is not None and (irr.shape[1] % 2 or irr.shape[2] % 2):
+            raise SensorInputError(f"HDR is {irr.shape[2]}×{irr.shape[1]}; the RGGB mosaic needs an "
+                                   "even width and height", "crop the image by one row or column")
+        phi = electron_rate(mosaic(irr, cfg.pixel.cfa), cfg.pixel)
+        m = pipeline.sensor_margin(cfg)
+        small = _preview(phi, cfg.auto.preview_stride)
+        return PreparedView(phi=_pad(phi, m), preview=_pad(small, m), height=irr.shape[1],
+                            width=irr.shape[2], margin=m, config=cfg)
+
+    def _view(self, view_or_hdr: PreparedView | np.ndarray | torch.Tensor) -> PreparedView:
+        if isinstance(view_or_hdr, PreparedView):
+            if view_or_hdr.config != self.config:
+                raise SensorInputError("this view was prepared by a camera with another sensor "
+                                       "configuration", "prepare it again with this camera")
+            return view_or_hdr
+        return self.prepare(view_or_hdr)
+
+    # ------------------------------------------------------------------------------- capture
+    def capture(self, view_or_hdr: PreparedView | np.ndarray | torch.Tensor,
+                params: CameraParams | Sequence[CameraParams],
+                seed: int | Sequence[int] = 0) -> Capture:
+        """Capture B images, one for each setting (and seed; a single one is broadcast).
+
+        Settings with an auto switch on first run the auto modes (`auto_converge`, from their own
+        exposure/gain/white balance); `effective` reports the options actually used.
+        """
+        view = self._view(view_or_hdr)
+        plist, seeds = _batch(params, seed)
+        effective = [self.auto_converge(view, p, s) for p, s in zip(plist, seeds)]
+        b = len(effective)
+        images = torch.empty(b, 3, view.height, view.width, dtype=torch.uint8, device=self.device)
+        with torch.inference_mode():
+            coef = pipeline.coefficients(_option_tensors(effective, view.phi), self.config)
+
+        def one(i: int) -> None:
+            # One image per pass: its bytes never depend on the batch it came in.
+            with torch.inference_mode():
+                z = self._noise(view.phi, seeds[i:i + 1])
+                images[i:i + 1] = pipeline.run(view.phi, coef[i:i + 1], z, self.config, ip=True)
+
+        _map_images(one, b, self.device, self.workers)
+        return Capture(images=images, effective=effective, seeds=tuple(seeds))
+
+    def capture_float(self, prepared: PreparedView, params: torch.Tensor,
+                      seed: int | Sequence[int] = 0, names: Sequence[str] = OPTION_NAMES,
+                      base: CameraParams | None = None, quantize: bool = True) -> torch.Tensor:
+        """Differentiable capture: float (B, 3, H, W) in [0, 1].
+
+        params: (B, len(names)) in option units (requires_grad allowed); options not in `names`
+        come from `base` (default options). Clamping is as on the device (zero gradient outside the
+        range), rounding to the option steps, at the ADC and (with `quantize`) to 8 bits is
+        straight-through; noise is reparameterised (fixed draws for the seed). Auto modes are not
+        run here: pass the options `auto_converge` returned.
+        """
+        view = self._view(prepared)
+        names = tuple(names)
+        for n in names:
+            option(n)
+        if params.ndim != 2 or params.shape[1] != len(names):
+            raise SensorInputError(f"params must have shape (B, {len(names)}) for options "
+                                   f"{', '.join(names)}; got {tuple(params.shape)}")
+        b = params.shape[0]
+        _, seeds = _batch([CameraParams()] * b, seed)
+        base = CameraParams.default() if base is None else base
+        opts = _option_tensors_diff(params.to(view.phi.dtype), names, base)
+        z = self._noise(view.phi, seeds)
+        u = pipeline.run(view.phi, pipeline.coefficients(opts, self.config), z, self.config)
+        return (ste_floor(u) if quantize else u - 0.5).clamp(0.0, 255.0) / 255.0
+
+    def auto_converge(self, prepared: PreparedView, params: CameraParams, seed: int = 0,
+                      frames: int | None = None) -> CameraParams:
+        """The options the auto modes switched on in `params` converge to (see glowsim.sensor.auto)."""
+        view = self._view(prepared)
+        cfg = self.config
+
+        eps, m = tone_epsilon(cfg.isp), pipeline.OUTPUT_MARGIN
+
+        def frame(p: CameraParams, s: int) -> tuple[torch.Tensor, torch.Tensor]:
+            with torch.inference_mode():
+                coef = pipeline.coefficients(_option_tensors([p], view.preview), cfg)
+                z = self._noise(view.preview, [s])
+                x, raw = pipeline.run(view.preview, coef, z, cfg, ip=True, linear=True)
+            return x[0, :, m:-m, m:-m] - eps, raw[0, :, m:-m, m:-m]
+
+        return auto_mod.auto_converge(frame, params, _check_seed(seed), cfg.pixel, cfg.isp, cfg.auto,
+                                      frames)
+
+    # ------------------------------------------------------------------------------ internals
+    def _noise(self, phi: torch.Tensor, seeds: Sequence[int]) -> torch.Tensor | None:
+        """Standard normal draws (B, C, H, W), one torch.Generator per frame seeded with its seed."""
+        if not self.config.pixel.noisy:
+            return None
+        z = torch.empty((len(seeds),) + tuple(phi.shape), dtype=phi.dtype, device=phi.device)
+        for i, s in enumerate(seeds):
+            g = torch.Generator(device=phi.device).manual_seed(int(s))
+            z[i].normal_(generator=g)
+        return z
+
+
+# ----------------------------------------------------------------------------------- helpers
+_POOL_LOCK = threading.Lock()
+_POOL: list[ThreadPoolExecutor] = []
+
+
+def _map_images(fn: Callable[[int], None], n: int, device: torch.device, workers: int | None) -> None:
+    """Run fn(0..n-1). On CPU, images go to a pool of threads that each run torch single-threaded:
+    the per-image passes are memory-bound and small, so whole images in parallel beat splitting
+    every pass across OpenMP threads (and the serial noise generator runs in parallel too). The
+    process's thread setting is restored afterwards."""
+    nthreads = torch.get_num_threads() if workers is None else max(1, int(workers))
+    if device.type != "cpu" or nthreads < 2 or n < 2:
+        for i in range(n):
+            fn(i)
+        return
+    with _POOL_LOCK:
+        if not _POOL or _POOL[0]._max_workers != nthreads:
+            if _POOL:
+                _POOL.pop().shutdown(wait=True)
+            _POOL.append(ThreadPoolExecutor(nthreads, thread_name_prefix="glowsim-capture"))
+        before = torch.get_num_threads()
+        torch.set_num_threads(1)          # workers start (and stay) single-threaded
+        try:
+            for f in [_POOL[0].submit(fn, i) for i in range(n)]:
+                f.result()
+        finally:
+            torch.set_num_threads(before)
+
+
+def _as_chw(hdr: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """Validate an HDR image and return it as a float32 (3, H, W) tensor (negatives set to 0)."""
+    if isinstance(hdr, np.ndarray):
+        if hdr.ndim != 3 or hdr.shape[2] != 3:
+            raise SensorInputError(f"an HDR numpy array must be (H, W, 3) linear RGB; got shape {hdr.shape}",
+                                   "torch tensors are (3, H, W)")
+        if not np.issubdtype(hdr.dtype, np.floating):
+            raise SensorInputError(f"HDR must be floating-point radiance, got {hdr.dtype}")
+        t = torch.from_numpy(np.ascontiguousarray(hdr, dtype=np.float32)).permute(2, 0, 1)
+    elif isinstance(hdr, torch.Tensor):
+        if hdr.ndim != 3 or hdr.shape[0] != 3:
+            raise SensorInputError(f"an HDR tensor must be (3, H, W) linear RGB; got shape {tuple(hdr.shape)}",
+                                   "numpy arrays are (H, W, 3)")
+        if not hdr.is_floating_point():
+            raise SensorInputError(f"HDR must be floating-point radiance, got {hdr.dtype}")
+        t = hdr.detach().to(torch.float32)
+    else:
+        raise SensorInputError(f"HDR must be a numpy array or torch tensor, got {type(hdr).__name__}")
+    if min(t.shape[1:]) < 2:
+        raise SensorInputError(f"HDR is too small: {t.shape[2]}×{t.shape[1]} pixels")
+    if not bool(torch.isfinite(t).all()):
+        raise SensorInputError("HDR has NaN or infinite values", "check the render")
+    return t.clamp_min(0.0).contiguous()
+
+
+def _preview(phi: torch.Tensor, stride: int) -> torch.Tensor:
+    """Every `stride`-th sample of each plane (for a mosaic: every stride-th 2×2 block), a small
+    frame with the same per-site statistics as the full one."""
+    return phi[:, ::stride, ::stride].contiguous()
+
+
+def _pad(phi: torch.Tensor, m: int) -> torch.Tensor:
+    """Replicate m samples around each (H, W) plane of (C, H, W)."""
+    return F.pad(phi.unsqueeze(0), (m, m, m, m), mode="replicate")[0].contiguous()
+
+
+def _check_seed(s: object) -> int:
+    if isinstance(s, (bool, np.bool_)) or not isinstance(s, numbers.Integral) or not 0 <= int(s) < 2**63:
+        raise SensorInputError(f"a seed must be an integer in [0, 2^63), got {s!r}")
+    return int(s)
+
+
+def _batch(params: CameraParams | Sequence[CameraParams], seed: int | Sequence[int]
+           ) -> tuple[list[CameraParams], list[int]]:
+    plist = [params] if isinstance(params, CameraParams) else list(params)
+    if not plist or not all(isinstance(p, CameraParams) for p in plist):
+        raise SensorInputError("params must be a CameraParams or a non-empty sequence of them")
+    seeds = [seed] if isinstance(seed, numbers.Integral) else list(seed)
+    seeds = [_check_seed(s) for s in seeds]
+    if len(seeds) == 1 and len(plist) > 1:
+        seeds = seeds * len(plist)
+    elif len(plist) == 1 and len(seeds) > 1:
+        plist = plist * len(seeds)
+    if len(seeds) != len(plist):
+        raise SensorInputError(f"{len(plist)} settings but {len(seeds)} seeds",
+                               "give one seed, or one per setting")
+    return plist, seeds
+
+
+def _option_tensors(plist: Sequence[CameraParams], like: torch.Tensor) -> dict[str, torch.Tensor]:
+    vals = torch.tensor([[float(getattr(p, n)) for n in OPTION_NAMES] for p in plist],
+                        dtype=like.dtype, device=like.device)
+    return {n: vals[:, i] for i, n in enumerate(OPTION_NAMES)}
+
+
+def _option_tensors_diff(x: torch.Tensor, names: tuple[str, ...], base: CameraParams
+                         ) -> dict[str, torch.Tensor]:
+    """(B, n) option values → per-option (B,) tensors, clamped and rounded to the device steps
+    (halves up, as `CameraParams`), straight-through."""
+    out = {}
+    for o in OPTIONS:
+        if o.name in names:
+            col = x[:, names.index(o.name)].clamp(o.lo, o.hi)
+            out[o.name] = (o.lo + o.step * ste_floor((col - o.lo) / o.step + 0.5)).clamp(o.lo, o.hi)
+        else:
+            out[o.name] = torch.full((x.shape[0],), float(getattr(base, o.name)), dtype=x.dtype,
+                                     device=x.device)
+    return out

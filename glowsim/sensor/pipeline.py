@@ -1,0 +1,74 @@
+"""The option-dependent part of a capture, shared by the fast uint8 path and the differentiable path.
+
+`coefficients` turns B option settings into per-sample constants (tiny tensors, once per batch,
+differentiable); `run` applies them to a view's electron rates with a few elementwise passes over
+the image. With `ip=True` (no autograd) every pass works in place; the arithmetic is the same, so
+both paths give bit-identical values.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from glowsim.sensor.isp import (backlight_forward, colour_coefficients, colour_forward, demosaic,
+                                post_coefficients, post_forward, tone_affine, tone_exponent,
+                                tone_power)
+from glowsim.sensor.pixel import PixelCoefficients, pixel_coefficients, pixel_forward
+from glowsim.sensor.presets import SensorConfig
+
+# Pixels of sensor margin left around the image after demosaicking (for the sharpening blur).
+OUTPUT_MARGIN = 2
+
+
+def sensor_margin(cfg: SensorConfig) -> int:
+    """Margin (samples per side of each plane) the sensor carries: with a mosaic, one ring of 2×2
+    blocks for the demosaic plus the output margin in blocks."""
+    return OUTPUT_MARGIN // 2 + 1 if cfg.pixel.cfa is not None else OUTPUT_MARGIN
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    pixel: PixelCoefficients
+    colour: torch.Tensor       # (B, 3, 3) DN → linear sRGB (or (B, 3) gains with highlight_clip)
+    colour_offset: torch.Tensor  # (B, 3)
+    blc: torch.Tensor          # (B,) backlight exponent s·bc
+    tone: torch.Tensor         # (B,) tone exponent p
+    post: torch.Tensor         # (B, 3, 3)
+    post_offset: torch.Tensor  # (B, 3)
+    kappa: torch.Tensor        # (B,) blur weight
+
+    def __getitem__(self, sl: slice) -> Coefficients:
+        return Coefficients(self.pixel[sl], self.colour[sl], self.colour_offset[sl], self.blc[sl],
+                            self.tone[sl], self.post[sl], self.post_offset[sl], self.kappa[sl])
+
+
+def coefficients(opts: dict[str, torch.Tensor], cfg: SensorConfig) -> Coefficients:
+    """Per-sample constants from (B,) option tensors (already clamped and rounded to the steps)."""
+    pix, isp = cfg.pixel, cfg.isp
+    pc = pixel_coefficients(opts["exposure"], opts["gain"], pix)
+    m, moff = colour_coefficients(opts["white_balance"], isp, pix.signal_range)
+    p = tone_exponent(opts["gamma"], isp)
+    a, b = tone_affine(p, isp)
+    post, poff, kappa = post_coefficients(opts, a, b, isp)
+    return Coefficients(pc, m, moff, isp.blc_strength * opts["backlight_compensation"], p, post,
+                        poff, kappa)
+
+
+def run(phi: torch.Tensor, c: Coefficients, z: torch.Tensor | None, cfg: SensorConfig,
+        ip: bool = False, linear: bool = False):
+    """Electron rates phi (`PreparedView.phi`) → code values (B, 3, H, W) in [0, 255.5] (floor them
+    for 8 bits). With `linear`: (x + ε, demosaicked DN), both (B, 3, H + 2m, W + 2m) with the
+    output margin m still on. `ip` skips the backlight and sharpening passes for samples whose
+    switch or amount is 0 in the whole batch (they would be identities)."""
+    pix, isp = cfg.pixel, cfg.isp
+    v = pixel_forward(phi, c.pixel, z, pix, ip)
+    v = demosaic(v, pix.cfa)
+    x = colour_forward(v, c.colour, c.colour_offset, isp, ip)
+    if linear:
+        return x, v
+    if not (ip and not bool(c.blc.any())):
+        x = backlight_forward(x, c.blc, isp, ip)
+    w = tone_power(x, c.tone, isp, ip)
+    sharpen = isp.sharpen and not (ip and not bool(c.kappa.any()))
+    return post_forward(w, c.post, c.post_offset, c.kappa, OUTPUT_MARGIN, ip, sharpen)

@@ -1,0 +1,86 @@
+"""Named sensor configurations: `d435` (the calibrated model of the real camera) and `ideal` (no
+noise, no glare, no vignetting: the same processing on a perfect sensor).
+
+`SensorConfig.replace(**{"optics.glare_fraction": 0.08})` changes single constants, e.g. from a
+protocol file or the calibration script.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from glowsim.sensor.auto import AutoConfig
+from glowsim.sensor.errors import SensorInputError
+from glowsim.sensor.isp import IspConfig
+from glowsim.sensor.optics import OpticsConfig
+from glowsim.sensor.pixel import PixelConfig
+
+# ---- calibrated constants (benchmarks/calibration/calibrate.py --write-preset rewrites this block)
+D435_RADIOMETRIC_CONSTANT = 1000.0
+D435_GLARE_FRACTION = 0.05
+D435_GLARE_EXPONENT = 2.5
+# ---- end of calibrated constants
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    name: str = "custom"
+    optics: OpticsConfig = field(default_factory=OpticsConfig)
+    pixel: PixelConfig = field(default_factory=PixelConfig)
+    isp: IspConfig = field(default_factory=IspConfig)
+    auto: AutoConfig = field(default_factory=AutoConfig)
+
+    def replace(self, **changes: Any) -> SensorConfig:
+        """A copy with `section.field=value` changes (sections: optics, pixel, isp, auto) or `name`."""
+        out = self
+        for key, value in changes.items():
+            if key == "name":
+                out = dataclasses.replace(out, name=value)
+                continue
+            section, _, fname = key.partition(".")
+            if section not in ("optics", "pixel", "isp", "auto") or not fname:
+                raise SensorInputError(f"unknown sensor constant {key!r}",
+                                       "write section.field, sections optics, pixel, isp, auto")
+            sub = getattr(out, section)
+            names = [f.name for f in dataclasses.fields(sub)]
+            if fname not in names:
+                raise SensorInputError(f"unknown sensor constant {key!r}",
+                                       f"{section} has {', '.join(names)}")
+            out = dataclasses.replace(out, **{section: dataclasses.replace(sub, **{fname: value})})
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _d435() -> SensorConfig:
+    return SensorConfig(
+        name="d435",
+        optics=OpticsConfig(glare_fraction=D435_GLARE_FRACTION, glare_exponent=D435_GLARE_EXPONENT),
+        pixel=PixelConfig(radiometric_constant=D435_RADIOMETRIC_CONSTANT),
+    )
+
+
+def _ideal() -> SensorConfig:
+    d = _d435()
+    return SensorConfig(
+        name="ideal",
+        optics=dataclasses.replace(d.optics, glare=False, vignetting=False, blur_sigma_px=0.0),
+        pixel=dataclasses.replace(d.pixel, shot_noise=False, read_noise=False, dark_current=False,
+                                  fixed_pattern=False),
+        isp=d.isp,
+        auto=d.auto,
+    )
+
+
+PRESETS = {"d435": _d435, "ideal": _ideal}
+
+
+def preset(name: str) -> SensorConfig:
+    """The named configuration; a SensorInputError listing the presets otherwise."""
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise SensorInputError(f"unknown sensor preset {name!r}",
+                               f"choose one of {', '.join(PRESETS)}") from None
