@@ -1,0 +1,59 @@
+"""The bodies of `glowsim data make`, `glowsim train detector` and `glowsim train flow`: parse,
+call the library function, print a summary."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+
+def _parse_resolution(text: str) -> tuple[int, int]:
+    from glowsim.errors import UserError
+
+    parts = str(text).lower().replace("×", "x").split("x")
+    try:
+        w, h = (int(p) for p in parts)
+    except ValueError:
+        raise UserError(f"bad resolution {text!r}", "write WIDTHxHEIGHT, e.g. 320x240") from None
+    if w <= 0 or h <= 0:
+        raise UserError(f"bad resolution {text!r}", "write WIDTHxHEIGHT, e.g. 320x240")
+    return w, h
+
+
+def data_make_command(out: Path, images: int, seed: int, views_per_scene: int, spp: int,
+                      resolution: str, val_fraction: float) -> None:
+    from glowsim.perception.data import make_dataset
+
+    info = make_dataset(out, images, seed, views_per_scene=views_per_scene, spp=spp,
+                        resolution=_parse_resolution(resolution), val_fraction=val_fraction)
+    c = info["counts"]
+    click.echo(f"wrote {c['train']['images']} training and {c['val']['images']} validation images "
+               f"({c['train']['annotations'] + c['val']['annotations']} boxes) to {out} "
+               f"in {info['seconds']:.0f} s; {info['hash']}")
+
+
+def _ap_line(metrics: dict[str, Any]) -> str:
+    per = metrics.get("per_class_ap50", {})
+    return ", ".join(f"{k} {v:.3f}" if v is not None else f"{k} -" for k, v in per.items())
+
+
+def train_detector_command(data_dir: Path, out: Path | None, **kw: Any) -> None:
+    from glowsim.perception.train import train_detector
+
+    entry = train_detector(data_dir, out, **kw)
+    m = entry["metrics"]
+    click.echo(f"detector: val mAP@0.5 {m['map50'] or 0:.3f}, mAP@[.5:.95] {m['map50_95'] or 0:.3f}, "
+               f"recall at score >= {m['score_threshold']} {m['recall_at_threshold']:.3f} "
+               f"(epoch {m['epoch']})")
+    click.echo(f"per-class AP@0.5: {_ap_line(m)}")
+    click.echo(f"wrote {Path(out) if out else 'assets/models'}/detector.pt ({entry['bytes'] / 1e6:.1f} MB, "
+               f"sha256 {entry['sha256'][:12]}…) and its manifest entry")
+
+
+def train_flow_command(data_dir: Path, out: Path | None, **kw: Any) -> None:
+    from glowsim.perception.train import train_flow
+
+    entry = train_flow(data_dir, out, **kw)
+    click.echo(f"wrote {Path(out) if out else 'assets/models'}/flow.pt ({entry['bytes'] / 1e6:.1f} MB, "
+               f"sha256 {entry['sha256'][:12]}…) and its manifest entry")

@@ -1,0 +1,217 @@
+"""`glowsim data make`: the in-distribution training set (the role COCO plays in the paper).
+
+For each of ceil(N / views_per_scene) members of the in-distribution scene family (normally lit
+tables, random layouts, colours and lights; `glowsim.scene.family`, variant "train"):
+
+1. write the member's scene XML and render `views_per_scene` random hemisphere views at 640×480
+   (low spp: the 2×2 mean below quarters the path-tracing variance again);
+2. per view, let the camera's auto-exposure converge from the device defaults, then perturb the
+   converged options a little (`PERTURBATIONS`: ±~0.3 EV of exposure, a few gain, brightness,
+   contrast, saturation, gamma, sharpness, hue codes and ±250 K of white balance) and capture once;
+3. reduce the 640×480 capture to the detector's 320×240 working size with the same 2×2 area mean
+   the detector applies to a 640×480 input, and write an 8-bit PNG and its boxes (scaled by ½).
+
+Why 320×240: the detector works at 320×240 (so it meets its speed targets on 2 CPU cores), and
+captures are made at the camera's native 640×480 so sensor noise, optics and ISP are exactly
+those of the benchmark's captures; storing the reduced image makes training 4× cheaper in I/O and
+memory and is bit-for-bit what the detector sees (up to the final rounding to 8 bits).
+
+Scenes are split into train/val (by scene, `val_fraction` of them). Everything is derived from
+`--seed` through `glowsim.rng.derive_seed`, so a run is deterministic; an interrupted run resumes
+where it stopped (finished scenes are kept in DIR/parts/).
+"""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from glowsim.errors import UserError
+from glowsim.io import ensure_writable_dir, write_json_atomic
+from glowsim.perception.dataset import write_index, write_png
+from glowsim.perception.detector import area_downscale
+from glowsim.rng import derive_seed, generator
+from glowsim.scene.classes import DEFAULT_CLASSES
+
+# (option, kind, sigma): "log" multiplies by exp(N(0, sigma)), "add" adds N(0, sigma) option units.
+PERTURBATIONS: tuple[tuple[str, str, float], ...] = (
+    ("exposure", "log", 0.2),
+    ("gain", "add", 4.0),
+    ("brightness", "add", 4.0),
+    ("contrast", "add", 4.0),
+    ("saturation", "add", 5.0),
+    ("gamma", "add", 12.0),
+    ("sharpness", "add", 6.0),
+    ("hue", "add", 2.0),
+    ("white_balance", "add", 250.0),
+)
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    images: int
+    seed: int
+    views_per_scene: int = 8
+    spp: int = 16
+    render_resolution: tuple[int, int] = (640, 480)
+    resolution: tuple[int, int] = (320, 240)
+    val_fraction: float = 0.1
+    camera: str = "d435"
+    family_variant: str = "train"
+    max_depth: int = 6
+
+    def validate(self) -> None:
+        if self.images < 2:
+            raise UserError(f"--images must be at least 2 (one per split), got {self.images}")
+        if self.views_per_scene < 1:
+            raise UserError(f"--views-per-scene must be positive, got {self.views_per_scene}")
+        if not 0.0 < self.val_fraction < 1.0:
+            raise UserError(f"--val-fraction must be in (0, 1), got {self.val_fraction}")
+        rw, rh = self.render_resolution
+        w, h = self.resolution
+        if rw % w or rh % h or rw // w != rh // h:
+            raise UserError(f"render resolution {rw}x{rh} must be an integer multiple of the "
+                            f"output resolution {w}x{h}", "use e.g. --resolution 320x240")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @property
+    def scenes(self) -> int:
+        return math.ceil(self.images / self.views_per_scene)
+
+
+def perturb(params: Any, rng: np.random.Generator) -> Any:
+    """`params` (a CameraParams) with every option in PERTURBATIONS randomly moved; the auto modes
+    are switched off so the capture uses exactly these options."""
+    changes: dict[str, Any] = {"auto_exposure": False, "auto_white_balance": False}
+    for name, kind, sigma in PERTURBATIONS:
+        v = float(getattr(params, name))
+        changes[name] = v * math.exp(rng.normal(0.0, sigma)) if kind == "log" else v + rng.normal(0.0, sigma)
+    return params.replace(**changes)
+
+
+def split_scenes(n_scenes: int, val_fraction: float, seed: int) -> set[int]:
+    """The scene indices that form the validation split (at least one, fewer than all)."""
+    n_val = min(max(1, round(n_scenes * val_fraction)), n_scenes - 1) if n_scenes > 1 else 0
+    return set(generator(derive_seed(seed, "data", "split")).permutation(n_scenes)[:n_val].tolist())
+
+
+class _Capturer:
+    """The camera, loaded once: auto-exposure convergence, perturbation, capture, 2×2 reduction."""
+
+    def __init__(self, cfg: DataConfig) -> None:
+        from glowsim.sensor.camera import Camera
+        from glowsim.sensor.params import CameraParams
+
+        self.cam = Camera(cfg.camera)
+        self.start = CameraParams.default().replace(auto_exposure=True, auto_white_balance=True)
+        self.k = cfg.render_resolution[0] // cfg.resolution[0]
+
+    def __call__(self, hdr: np.ndarray, seed: int) -> tuple[np.ndarray, dict[str, Any]]:
+        prep = self.cam.prepare(hdr)
+        converged = self.cam.auto_converge(prep, self.start, derive_seed(seed, "ae"))
+        params = perturb(converged, generator(derive_seed(seed, "perturb")))
+        cap = self.cam.capture(prep, params, derive_seed(seed, "capture"))
+        img = cap.images[0:1].float()
+        if self.k > 1:
+            img = area_downscale(img, self.k)
+        arr = img[0].round().clamp(0, 255).to(torch.uint8).permute(1, 2, 0).numpy()
+        eff = cap.effective[0] if getattr(cap, "effective", None) else params
+        return arr, {"converged": converged.to_dict(), "params": eff.to_dict()}
+
+
+def _scale_ann(ann: dict[str, Any], s: float, cat_ids: dict[str, int], names: tuple[str, ...]) -> dict[str, Any] | None:
+    name = names[ann["category_id"] - 1]
+    if name not in cat_ids:
+        return None
+    x, y, w, h = ann["bbox"]
+    keep = {k: ann[k] for k in ("visible_pixels", "visible_fraction", "instance_id", "shape_id")
+            if k in ann}
+    return {"category_id": cat_ids[name], "bbox": [x * s, y * s, w * s, h * s],
+            "area": float(ann.get("area", w * h)) * s * s, "iscrowd": int(ann.get("iscrowd", 0)),
+            "ignore": int(ann.get("ignore", 0)), **keep}
+
+
+def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: _Capturer,
+                val: set[int], bar: tqdm) -> list[dict[str, Any]]:
+    from glowsim.scene.dataset import load_render
+    from glowsim.scene.family import write_family_scene
+    from glowsim.scene.render import render_scene
+
+    scene_seed = derive_seed(cfg.seed, "data", "scene", i) % (2 ** 31)
+    work = out / ".work" / f"scene_{i:05d}"
+    shutil.rmtree(work, ignore_errors=True)
+    try:
+        xml = write_family_scene(scene_seed, work / "scene.xml", variant=cfg.family_variant)
+        render_scene(xml, work / "render", views=n_views, seed=scene_seed, spp=cfg.spp,
+                     resolution=cfg.render_resolution, max_depth=cfg.max_depth,
+                     cache_root=work / "cache", progress=False)
+        views = load_render(work / "render")
+        cat_ids = {n: k + 1 for k, n in enumerate(DEFAULT_CLASSES)}
+        s = 1.0 / capturer.k
+        records = []
+        for v in views:
+            arr, cam = capturer(v.hdr, derive_seed(cfg.seed, "data", "capture", i, v.index))
+            name = f"images/s{i:05d}_v{v.index:02d}.png"
+            digest = write_png(out / name, arr)
+            anns = [a for a in (_scale_ann(a, s, cat_ids, v.categories) for a in v.annotations) if a]
+            records.append({"file_name": name, "width": cfg.resolution[0], "height": cfg.resolution[1],
+                            "scene": i, "scene_seed": scene_seed, "view": v.index, "sha256": digest,
+                            "pose": {k: v.meta["pose"][k] for k in ("radius", "elevation_deg", "azimuth_deg")},
+                            "camera": cam, "split": "val" if i in val else "train", "annotations": anns})
+            bar.update(1)
+        return records
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8, spp: int = 16,
+                 resolution: tuple[int, int] = (320, 240), val_fraction: float = 0.1,
+                 progress: bool = True) -> dict[str, Any]:
+    """Render and capture the in-distribution data set into `out`; returns dataset.json's content."""
+    cfg = DataConfig(images=images, seed=seed, views_per_scene=views_per_scene, spp=spp,
+                     resolution=tuple(resolution), val_fraction=val_fraction,
+                     render_resolution=(2 * resolution[0], 2 * resolution[1]))
+    cfg.validate()
+    out = ensure_writable_dir(Path(out))
+    cfg_path = out / "config.json"
+    if cfg_path.exists():
+        old = json.loads(cfg_path.read_text())
+        if old != cfg.to_dict():
+            raise UserError(f"{out} holds a data set made with other settings ({cfg_path})",
+                            "choose another --out, or delete the folder to start again")
+    else:
+        write_json_atomic(cfg_path, cfg.to_dict())
+    val = split_scenes(cfg.scenes, cfg.val_fraction, seed)
+    capturer = _Capturer(cfg)
+    parts = out / "parts"
+    parts.mkdir(exist_ok=True)
+    t0 = time.time()
+    records: list[dict[str, Any]] = []
+    with tqdm(total=cfg.images, desc="data", unit="image", disable=not progress) as bar:
+        for i in range(cfg.scenes):
+            n_views = min(cfg.views_per_scene, cfg.images - i * cfg.views_per_scene)
+            part = parts / f"scene_{i:05d}.json"
+            if part.exists():
+                recs = json.loads(part.read_text())
+                bar.update(len(recs))
+            else:
+                recs = _make_scene(i, n_views, cfg, out, capturer, val, bar)
+                write_json_atomic(part, recs)
+            records.extend(recs)
+    shutil.rmtree(out / ".work", ignore_errors=True)
+    info = {"kind": "rendered", "seed": seed, "config": cfg.to_dict(),
+            "command": (f"glowsim data make --out {out} --images {images} --seed {seed} "
+                        f"--views-per-scene {views_per_scene} --spp {spp} "
+                        f"--resolution {resolution[0]}x{resolution[1]} --val-fraction {val_fraction}"),
+            "perturbations": [list(p) for p in PERTURBATIONS], "seconds": round(time.time() - t0, 1)}
+    return write_index(out, records, info)

@@ -1,0 +1,289 @@
+"""`glowsim train detector` and `glowsim train flow`.
+
+The detector: CenterNet loss, AdamW with a linear warm-up and cosine decay, horizontal flips as the
+only augmentation (photometric augmentation would teach the detector the very exposure robustness
+the benchmark measures), pycocotools mAP on the validation split every few epochs, the best
+checkpoint kept. The flow: as in the paper, Adam lr 1e-4, weight decay 1e-5, 200 epochs, on F(I) of
+the training split (features standardised first); the held-out mean log-likelihood is reported and
+the epoch with the best one kept.
+
+`tiny=True` is the CI mode: 8 training and 8 validation images, one epoch (flow: two), so it proves
+the code path in seconds; it must be given an explicit output folder so it never overwrites the
+shipped weights.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from glowsim.errors import UserError
+from glowsim.paths import MODELS_DIR
+from glowsim.perception.dataset import Sample, load_images, load_split, read_info
+from glowsim.perception.detector import (EVAL_SCORE_THRESHOLD, STRIDE, CenterNetDetector,
+                                         DetectorConfig)
+from glowsim.perception.flow import FeatureFlow, FlowConfig
+from glowsim.perception.metrics import coco_evaluate, recall
+from glowsim.perception.targets import build_targets, centernet_loss, collate
+from glowsim.perception.weights import DEFAULT_FILES, save_weights, sha256_file
+
+TINY_IMAGES = 8
+Log = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class DetectorTraining:
+    epochs: int = 60
+    batch_size: int = 16
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    warmup_iters: int = 300
+    eval_every: int = 5
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class FlowTraining:
+    epochs: int = 200
+    batch_size: int = 128
+    lr: float = 1e-4
+    weight_decay: float = 1e-5
+    eval_every: int = 5
+    seed: int = 0
+
+
+def _setup(out_dir: Path | None, tiny: bool, threads: int | None, device: str) -> tuple[Path, torch.device]:
+    if tiny and out_dir is None:
+        raise UserError("--tiny needs an explicit --out folder",
+                        "a tiny model would otherwise replace the shipped weights in assets/models")
+    if threads:
+        torch.set_num_threads(threads)
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise UserError(f"--device {device} asked for, but torch sees no CUDA device", "use --device cpu")
+    return Path(out_dir) if out_dir is not None else MODELS_DIR, torch.device(device)
+
+
+def _data_entry(data_dir: Path) -> dict[str, Any]:
+    info = read_info(data_dir)
+    return {"dir": str(data_dir), "seed": info.get("seed"), "hash": info.get("hash"),
+            "kind": info.get("kind", "rendered"), "counts": info.get("counts")}
+
+
+def _scaled(sample: Sample, cfg: DetectorConfig) -> np.ndarray:
+    sx, sy = cfg.input_size[0] / sample.width, cfg.input_size[1] / sample.height
+    return sample.boxes * np.array([sx, sy, sx, sy], np.float32)
+
+
+def _batch(samples: list[Sample], cfg: DetectorConfig, rng: np.random.Generator | None,
+           device: torch.device) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    images = load_images(samples)
+    w, h = cfg.input_size
+    out_hw = (h // STRIDE, w // STRIDE)
+    targets = []
+    for i, s in enumerate(samples):
+        boxes = _scaled(s, cfg)
+        if rng is not None and rng.random() < 0.5:
+            images[i] = images[i].flip(-1)
+            boxes = boxes.copy()
+            boxes[:, [0, 2]] = w - boxes[:, [2, 0]]
+        targets.append(build_targets(boxes, s.labels, s.ignore, len(cfg.classes), out_hw))
+    x = images.to(device).float().div_(255.0)
+    if x.shape[-2:] != (h, w):
+        x = torch.nn.functional.interpolate(x, size=(h, w), mode="area")
+    return x, collate(targets, device)
+
+
+@torch.no_grad()
+def evaluate_detector(model: CenterNetDetector, samples: list[Sample], coco: dict[str, Any],
+                      batch_size: int = 16, device: torch.device | str = "cpu") -> dict[str, Any]:
+    """pycocotools mAP on `coco` plus the recall of non-ignored objects at the confidence threshold."""
+    model.eval()
+    dets = {}
+    for i in range(0, len(samples), batch_size):
+        chunk = samples[i:i + batch_size]
+        x = load_images(chunk).to(device)
+        for s, d in zip(chunk, model.detect(x, score_threshold=EVAL_SCORE_THRESHOLD)):
+            dets[s.image_id] = type(d)(d.boxes.cpu(), d.scores.cpu(), d.labels.cpu())
+    metrics = coco_evaluate(coco, dets)
+    thr = model.config.score_threshold
+    keep = [~s.ignore for s in samples]
+    metrics["recall_at_threshold"] = recall(
+        [dets[s.image_id].above(thr) for s in samples],
+        [torch.from_numpy(s.boxes[k]) for s, k in zip(samples, keep)],
+        [torch.from_numpy(s.labels[k]) for s, k in zip(samples, keep)])
+    metrics["score_threshold"] = thr
+    return metrics
+
+
+def _lr_at(it: int, total: int, base: float, warmup: int) -> float:
+    if it < warmup:
+        return base * (it + 1) / warmup
+    return base * 0.5 * (1 + math.cos(math.pi * min(1.0, (it - warmup) / max(1, total - warmup))))
+
+
+def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int = 60,
+                   batch_size: int = 16, lr: float = 2e-3, seed: int = 0, tiny: bool = False,
+                   device: str = "cpu", threads: int | None = None, eval_every: int = 5,
+                   log: Log = print) -> dict[str, Any]:
+    """Train the detector on `data_dir`; write detector.pt and its manifest entry to `out_dir`
+    (default assets/models). Returns the manifest entry."""
+    out, dev = _setup(out_dir, tiny, threads, device)
+    data_dir = Path(data_dir)
+    data = _data_entry(data_dir)
+    limit = TINY_IMAGES if tiny else None
+    train, _ = load_split(data_dir, "train", limit)
+    val, val_coco = load_split(data_dir, "val", limit)
+    if not train or not val:
+        raise UserError(f"{data_dir} has {len(train)} training and {len(val)} validation images; "
+                        "both splits need at least one", "make a larger data set with --images")
+    if tiny:
+        epochs, batch_size, eval_every = 1, 4, 1
+    tc = DetectorTraining(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, eval_every=eval_every,
+                          warmup_iters=min(300, max(1, epochs * len(train) // batch_size // 10)))
+    torch.manual_seed(seed)
+    cfg = DetectorConfig()
+    model = CenterNetDetector(cfg).to(dev)
+    decay = [p for n, p in model.named_parameters() if p.ndim > 1]
+    no_decay = [p for n, p in model.named_parameters() if p.ndim <= 1]
+    opt = torch.optim.AdamW([{"params": decay, "weight_decay": tc.weight_decay},
+                             {"params": no_decay, "weight_decay": 0.0}], lr=lr)
+    rng = np.random.default_rng(seed)
+    per_epoch = math.ceil(len(train) / batch_size)
+    total, it = epochs * per_epoch, 0
+    best: tuple[float, dict[str, Any], dict[str, torch.Tensor]] | None = None
+    history = []
+    t0 = time.time()
+    for epoch in range(1, epochs + 1):
+        model.train()
+        order = rng.permutation(len(train))
+        bar = tqdm(range(per_epoch), desc=f"detector epoch {epoch}/{epochs}", leave=False,
+                   disable=tiny, unit="batch")
+        run = 0.0
+        for b in bar:
+            chunk = [train[j] for j in order[b * batch_size:(b + 1) * batch_size]]
+            x, tgt = _batch(chunk, cfg, rng, dev)
+            for g in opt.param_groups:
+                g["lr"] = _lr_at(it, total, lr, tc.warmup_iters)
+            raw, _ = model(x)
+            loss, parts = centernet_loss(raw, tgt)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+            opt.step()
+            it += 1
+            lv = float(loss.detach())
+            run = 0.9 * run + 0.1 * lv if b else lv
+            bar.set_postfix(loss=f"{run:.3f}", heat=f"{parts['heat']:.3f}")
+        if epoch % eval_every == 0 or epoch == epochs:
+            m = evaluate_detector(model, val, val_coco, device=dev)
+            history.append({"epoch": epoch, "loss": run, "map50": m["map50"]})
+            log(f"epoch {epoch}: loss {run:.3f}, val mAP@0.5 {m['map50'] or 0:.3f}, "
+                f"mAP@[.5:.95] {m['map50_95'] or 0:.3f} ({time.time() - t0:.0f} s)")
+            score = m["map50"] if m["map50"] is not None else -1.0
+            if best is None or score > best[0]:
+                best = (score, {**m, "epoch": epoch}, copy.deepcopy(model.state_dict()))
+    assert best is not None
+    command = (f"glowsim train detector --data {data_dir} --epochs {epochs} --batch-size {batch_size} "
+               f"--lr {lr} --seed {seed}" + (" --tiny" if tiny else "")
+               + (f" --out {out_dir}" if out_dir is not None else ""))
+    entry = {"command": command, "config": cfg.to_dict(), "training": {**tc.__dict__, "device": device,
+             "train_images": len(train), "val_images": len(val), "seconds": round(time.time() - t0, 1),
+             "history": history}, "data": data, "metrics": best[1]}
+    return save_weights(out / DEFAULT_FILES["detector"], "detector", cfg.to_dict(), best[2], entry)
+
+
+@torch.no_grad()
+def extract_features(detector: CenterNetDetector, samples: list[Sample], batch_size: int = 32,
+                     device: torch.device | str = "cpu", desc: str = "features") -> torch.Tensor:
+    """F(I) `(N, D)` of the samples' images (no augmentation)."""
+    detector.eval()
+    out = []
+    for i in tqdm(range(0, len(samples), batch_size), desc=desc, leave=False, unit="batch",
+                  disable=len(samples) <= batch_size):
+        x = load_images(samples[i:i + batch_size]).to(device)
+        out.append(detector.features(x).cpu())
+    return torch.cat(out)
+
+
+def train_flow(data_dir: Path, out_dir: Path | None = None, *, detector_path: Path | None = None,
+               epochs: int = 200, batch_size: int = 128, lr: float = 1e-4, weight_decay: float = 1e-5,
+               seed: int = 0, tiny: bool = False, device: str = "cpu", threads: int | None = None,
+               log: Log = print) -> dict[str, Any]:
+    """Train the flow on F(I) of `data_dir`'s training split, F from the detector at
+    `detector_path` (default: `out_dir`/detector.pt); write flow.pt and its manifest entry."""
+    from glowsim.perception.weights import load_detector
+
+    out, dev = _setup(out_dir, tiny, threads, device)
+    data_dir = Path(data_dir)
+    data = _data_entry(data_dir)
+    det_path = Path(detector_path) if detector_path is not None else out / DEFAULT_FILES["detector"]
+    detector = load_detector(det_path).to(dev)
+    limit = TINY_IMAGES if tiny else None
+    train, _ = load_split(data_dir, "train", limit)
+    val, _ = load_split(data_dir, "val", limit)
+    if len(train) < 2 or not val:
+        raise UserError(f"{data_dir} has {len(train)} training and {len(val)} validation images; the "
+                        "flow needs at least 2 and 1", "make a larger data set with --images")
+    if tiny:
+        epochs = 2
+    tc = FlowTraining(epochs=epochs, batch_size=batch_size, lr=lr, weight_decay=weight_decay, seed=seed)
+    f_train = extract_features(detector, train, device=dev, desc="train features")
+    f_val = extract_features(detector, val, device=dev, desc="val features")
+    torch.manual_seed(seed)
+    cfg = FlowConfig(dim=f_train.shape[1])
+    flow = FeatureFlow(cfg)
+    flow.set_standardisation(f_train)
+    flow.to(dev)
+    f_train, f_val = f_train.to(dev), f_val.to(dev)
+    opt = torch.optim.Adam(flow.parameters(), lr=lr, weight_decay=weight_decay)
+    gen = torch.Generator().manual_seed(seed)
+    best: tuple[float, int, dict[str, torch.Tensor]] | None = None
+    history = []
+    t0 = time.time()
+    for epoch in tqdm(range(1, epochs + 1), desc="flow", unit="epoch", disable=tiny):
+        flow.train()
+        perm = torch.randperm(len(f_train), generator=gen).to(dev)
+        for i in range(0, len(perm), batch_size):
+            nll = -flow.log_prob(f_train[perm[i:i + batch_size]]).mean()
+            opt.zero_grad(set_to_none=True)
+            nll.backward()
+            opt.step()
+        if epoch % tc.eval_every == 0 or epoch == epochs:
+            flow.eval()
+            with torch.no_grad():
+                val_ll = float(flow.log_prob(f_val).mean())
+                train_ll = float(flow.log_prob(f_train).mean())
+            history.append({"epoch": epoch, "train_log_prob": train_ll, "val_log_prob": val_ll})
+            if best is None or val_ll > best[0]:
+                best = (val_ll, epoch, copy.deepcopy(flow.state_dict()))
+    assert best is not None
+    flow.load_state_dict(best[2])
+    flow.ref_log_prob.fill_(best[0])
+    flow.eval()
+    with torch.no_grad():
+        lp_train, lp_val = flow.log_prob(f_train).cpu(), flow.log_prob(f_val).cpu()
+    metrics = {"val_mean_log_prob": float(lp_val.mean()), "val_median_log_prob": float(lp_val.median()),
+               "train_mean_log_prob": float(lp_train.mean()), "best_epoch": best[1],
+               "val_log_prob_per_dim": float(lp_val.mean()) / cfg.dim}
+    log(f"flow: held-out mean log-likelihood {metrics['val_mean_log_prob']:.1f} nats "
+        f"(train {metrics['train_mean_log_prob']:.1f}), best epoch {best[1]} "
+        f"({time.time() - t0:.0f} s)")
+    command = (f"glowsim train flow --data {data_dir} --epochs {epochs} --batch-size {batch_size} "
+               f"--lr {lr} --seed {seed}" + (" --tiny" if tiny else "")
+               + (f" --out {out_dir}" if out_dir is not None else "")
+               + (f" --detector {detector_path}" if detector_path is not None else ""))
+    entry = {"command": command, "config": cfg.to_dict(),
+             "training": {**tc.__dict__, "device": device, "train_images": len(train),
+                          "val_images": len(val), "seconds": round(time.time() - t0, 1),
+                          "history": history},
+             "data": data, "detector": str(det_path), "detector_sha256": sha256_file(det_path),
+             "metrics": metrics}
+    return save_weights(out / DEFAULT_FILES["flow"], "flow", cfg.to_dict(),
+                        {k: v.cpu() for k, v in flow.state_dict().items()}, entry)

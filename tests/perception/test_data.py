@@ -1,0 +1,145 @@
+"""`glowsim data make` with the renderer and camera replaced by fakes (the real ones are slow)."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glowsim.errors import UserError
+from glowsim.perception import data as D
+from glowsim.perception.dataset import load_split, read_info
+from glowsim.scene.classes import DEFAULT_CLASSES
+
+
+@dataclass(frozen=True)
+class _View:
+    index: int
+    hdr: np.ndarray
+    meta: dict
+    annotations: list
+    categories: tuple
+
+
+class _Fakes:
+    def __init__(self):
+        self.renders: list[tuple[str, int, int]] = []
+
+    def write_family_scene(self, seed, out_path, variant="train"):
+        Path(out_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(out_path).write_text(f"<scene seed='{seed}'/>")
+        return Path(out_path)
+
+    def render_scene(self, xml, out_dir, views, seed, **kw):
+        self.renders.append((Path(xml).read_text(), views, seed))
+        self.last = (views, seed, kw["resolution"])
+        return out_dir
+
+    def load_render(self, out_dir):
+        n, seed, (w, h) = self.last
+        rng = np.random.default_rng(seed % 2**32)
+        out = []
+        for i in range(n):
+            ann = {"category_id": 4, "bbox": [100, 60, 80, 40], "area": 2500, "iscrowd": 0,
+                   "ignore": 0, "visible_fraction": 1.0, "instance_id": 1, "shape_id": "cup"}
+            out.append(_View(i, rng.uniform(0, 1, (h, w, 3)).astype(np.float32),
+                             {"pose": {"radius": 0.4, "elevation_deg": 60.0, "azimuth_deg": 0.0}},
+                             [ann], DEFAULT_CLASSES))
+        return out
+
+
+class _FakeCapturer:
+    def __init__(self, cfg):
+        self.k = cfg.render_resolution[0] // cfg.resolution[0]
+
+    def __call__(self, hdr, seed):
+        small = hdr.reshape(hdr.shape[0] // self.k, self.k, hdr.shape[1] // self.k, self.k, 3).mean((1, 3))
+        noise = np.random.default_rng(seed % 2**32).normal(0, 0.01, small.shape)
+        return (np.clip(small + noise, 0, 1) * 255).astype(np.uint8), {"params": {"exposure": 166}}
+
+
+@pytest.fixture()
+def fakes(monkeypatch):
+    import glowsim.scene.dataset as sd
+    import glowsim.scene.family as sf
+    import glowsim.scene.render as sr
+
+    f = _Fakes()
+    monkeypatch.setattr(sf, "write_family_scene", f.write_family_scene)
+    monkeypatch.setattr(sr, "render_scene", f.render_scene)
+    monkeypatch.setattr(sd, "load_render", f.load_render)
+    monkeypatch.setattr(D, "_Capturer", _FakeCapturer)
+    return f
+
+
+def _make(out, **kw):
+    args = dict(images=10, seed=5, views_per_scene=3, resolution=(32, 24), val_fraction=0.3,
+                progress=False)
+    args.update(kw)
+    return D.make_dataset(out, **args)
+
+
+def test_writes_splits_by_scene_with_scaled_boxes(fakes, tmp_path):
+    info = _make(tmp_path)
+    assert info["counts"]["train"]["images"] + info["counts"]["val"]["images"] == 10
+    assert [n for _, n, _ in fakes.renders] == [3, 3, 3, 1]       # ceil(10 / 3) scenes
+    train, _ = load_split(tmp_path, "train")
+    val, val_coco = load_split(tmp_path, "val")
+    scenes = lambda coco: {img["scene"] for img in coco["images"]}
+    assert not scenes(json.loads((tmp_path / "train.json").read_text())) & scenes(val_coco)
+    s = train[0]
+    assert (s.width, s.height) == (32, 24)
+    assert np.allclose(s.boxes[0], [50, 30, 90, 50]) and s.labels.tolist() == [3]   # halved
+    assert s.path.exists() and read_info(tmp_path)["hash"] == info["hash"]
+    assert not (tmp_path / ".work").exists()
+
+
+def test_deterministic_per_seed(fakes, tmp_path):
+    a = _make(tmp_path / "a")
+    b = _make(tmp_path / "b")
+    c = _make(tmp_path / "c", seed=6)
+    assert a["hash"] == b["hash"] != c["hash"]
+
+
+def test_resumes_finished_scenes(fakes, tmp_path):
+    first = _make(tmp_path)
+    n = len(fakes.renders)
+    (tmp_path / "parts" / "scene_00003.json").unlink()
+    again = _make(tmp_path)
+    assert len(fakes.renders) == n + 1 and again["hash"] == first["hash"]
+
+
+def test_refuses_a_folder_made_with_other_settings(fakes, tmp_path):
+    _make(tmp_path)
+    with pytest.raises(UserError, match="other settings"):
+        _make(tmp_path, spp=4)
+
+
+def test_bad_settings():
+    with pytest.raises(UserError, match="--images"):
+        D.DataConfig(images=1, seed=0).validate()
+    with pytest.raises(UserError, match="integer multiple"):
+        D.DataConfig(images=4, seed=0, resolution=(300, 240)).validate()
+
+
+def test_perturbation_is_modest_and_switches_auto_off():
+    from glowsim.sensor.params import CameraParams
+
+    base = CameraParams.default().replace(auto_exposure=True, auto_white_balance=True)
+    rng = np.random.default_rng(0)
+    ps = [D.perturb(base, rng) for _ in range(200)]
+    assert not any(p.auto_exposure or p.auto_white_balance for p in ps)
+    exp = np.array([p.exposure for p in ps], float)
+    assert 0.6 < np.exp(np.log(exp / 166).std()) < 1.5             # about ±0.3 EV
+    assert np.abs(np.array([p.gain for p in ps]) - 64).max() < 25
+
+
+def test_real_camera_capture_path():
+    pytest.importorskip("glowsim.sensor.camera")
+    cap = D._Capturer(D.DataConfig(images=2, seed=0))
+    hdr = np.full((480, 640, 3), 0.2, np.float32)
+    arr, cam = cap(hdr, 123)
+    assert arr.shape == (240, 320, 3) and arr.dtype == np.uint8
+    assert cam["params"]["auto_exposure"] is False and "converged" in cam

@@ -1,0 +1,85 @@
+"""Training code paths: the tiny CI runs through the CLI, and a detector that can overfit."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from glowsim.cli import main
+from glowsim.perception.dataset import load_images, load_split
+from glowsim.perception.detector import STRIDE, CenterNetDetector, DetectorConfig
+from glowsim.perception.metrics import coco_evaluate
+from glowsim.perception.synthetic import write_synthetic_dataset
+from glowsim.perception.targets import build_targets, centernet_loss, collate, gaussian_radius
+from glowsim.perception.weights import load_detector, load_flow
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    out = tmp_path_factory.mktemp("syn")
+    write_synthetic_dataset(out, images=20, seed=0)
+    return out
+
+
+def test_tiny_training_through_the_cli(synthetic, tmp_path, capsys):
+    models = tmp_path / "models"
+    assert main(["train", "detector", "--data", str(synthetic), "--tiny", "--out", str(models)]) == 0
+    assert main(["train", "flow", "--data", str(synthetic), "--tiny", "--out", str(models)]) == 0
+    manifest = json.loads((models / "manifest.json").read_text())
+    det, flow = manifest["files"]["detector.pt"], manifest["files"]["flow.pt"]
+    assert "--tiny" in det["command"] and det["data"]["hash"].startswith("sha256:")
+    assert set(det["metrics"]["per_class_ap50"]) == {"apple", "banana", "book", "cup", "fork",
+                                                     "mouse", "scissors", "spoon"}
+    assert flow["detector_sha256"] == det["sha256"]
+    assert np.isfinite(flow["metrics"]["val_mean_log_prob"])
+    load_flow(models / "flow.pt", models / "detector.pt")
+    assert "mAP@0.5" in capsys.readouterr().out
+
+
+def test_tiny_refuses_to_overwrite_shipped_weights(synthetic, capsys):
+    assert main(["train", "detector", "--data", str(synthetic), "--tiny"]) == 2
+    assert "--tiny needs an explicit --out" in capsys.readouterr().err
+
+
+def test_missing_data_is_a_user_error(tmp_path, capsys):
+    assert main(["train", "flow", "--data", str(tmp_path / "nope"), "--out", str(tmp_path)]) == 2
+    assert "glowsim data make" in capsys.readouterr().err
+
+
+def test_gaussian_radius_and_targets():
+    # CenterNet's rule, as in its code (r = (b + sqrt(b² - 4ac)) / 2): 1.093 for a 4×4 box
+    assert gaussian_radius(4.0, 4.0) == pytest.approx(1.0933, abs=1e-3)
+    t = build_targets(np.array([[16.0, 8.0, 48.0, 40.0], [0, 0, 30, 30]], np.float32),
+                      np.array([2, 1]), np.array([False, True]), 8, (30, 40))
+    iy, ix = 3, 4          # centre (32, 24) px -> cell (4, 3) at stride 8
+    assert t["heat"][2, iy, ix] == 1.0 and t["mask"].sum() == 1
+    # centre on a cell corner: offset -0.5 from the centre of cell (4, 3)
+    assert np.allclose(t["reg"][:, iy, ix], [np.log(4.0), np.log(4.0), -0.5, -0.5])
+    assert t["weight"][1, :4, :4].max() == 0.0          # ignored box: its class is not penalised
+    assert t["heat"][1].max() == 0.0
+
+
+def test_detector_overfits_a_few_synthetic_images(tmp_path):
+    """Loss, targets and decoding agree: a small detector learns 8 drawn images (at 160x120)."""
+    write_synthetic_dataset(tmp_path, images=8, seed=3, size=(160, 120), val_fraction=0.01,
+                            max_objects=3)
+    samples, coco = load_split(tmp_path, "train")
+    torch.manual_seed(0)
+    cfg = DetectorConfig(input_size=(160, 120))
+    model = CenterNetDetector(cfg)
+    x = load_images(samples).float() / 255
+    tgt = collate([build_targets(s.boxes, s.labels, s.ignore, 8, (120 // STRIDE, 160 // STRIDE))
+                   for s in samples])
+    opt = torch.optim.AdamW(model.parameters(), lr=3e-3)
+    model.train()
+    for _ in range(120):
+        loss, _ = centernet_loss(model(x)[0], tgt)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+    dets = model.detect(load_images(samples), score_threshold=0.01)
+    m = coco_evaluate(coco, {s.image_id: d for s, d in zip(samples, dets)})
+    assert m["map50"] > 0.8, m

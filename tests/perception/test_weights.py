@@ -1,0 +1,103 @@
+"""Weights are verified against the manifest before they are loaded."""
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from glowsim.errors import UserError
+from glowsim.perception import weights as W
+from glowsim.perception.detector import CenterNetDetector, DetectorConfig
+from glowsim.perception.flow import FeatureFlow, FlowConfig
+
+
+@pytest.fixture()
+def folder(tmp_path):
+    det = CenterNetDetector()
+    W.save_weights(tmp_path / "detector.pt", "detector", det.config.to_dict(), det.state_dict(),
+                   {"command": "glowsim train detector --data D --out X"})
+    det_sha = W.read_manifest(tmp_path)["files"]["detector.pt"]["sha256"]
+    flow = FeatureFlow(FlowConfig(dim=256, hidden=16, layers=2))
+    W.save_weights(tmp_path / "flow.pt", "flow", flow.config.to_dict(), flow.state_dict(),
+                   {"command": "glowsim train flow --data D --out X", "detector_sha256": det_sha})
+    return tmp_path
+
+
+def test_roundtrip(folder):
+    det = W.load_detector(folder / "detector.pt")
+    assert isinstance(det, CenterNetDetector) and not det.training
+    assert not any(p.requires_grad for p in det.parameters())
+    flow = W.load_flow(folder / "flow.pt")
+    assert flow.config.layers == 2
+    entry = W.read_manifest(folder)["files"]["detector.pt"]
+    assert len(entry["sha256"]) == 64 and entry["bytes"] == (folder / "detector.pt").stat().st_size
+
+
+def test_missing_file_names_file_and_command(folder):
+    (folder / "detector.pt").unlink()
+    with pytest.raises(UserError) as exc:
+        W.load_detector(folder / "detector.pt")
+    msg = str(exc.value)
+    assert "detector.pt" in msg and "missing" in msg and "glowsim train detector" in msg
+
+
+def test_missing_default_weights_name_the_regenerating_command(tmp_path, monkeypatch):
+    monkeypatch.setattr(W, "MODELS_DIR", tmp_path)
+    with pytest.raises(UserError, match="glowsim data make .* glowsim train detector"):
+        W.load_detector()
+
+
+def test_tampered_file_is_refused_before_unpickling(folder, monkeypatch):
+    path = folder / "detector.pt"
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+    def _no_load(*a, **k):
+        raise AssertionError("torch.load must not run on an unverified file")
+    monkeypatch.setattr(torch, "load", _no_load)
+    with pytest.raises(UserError, match="do not match the sha256"):
+        W.load_detector(path)
+
+
+def test_truncated_file_is_refused(folder):
+    path = folder / "flow.pt"
+    path.write_bytes(path.read_bytes()[:1000])
+    with pytest.raises(UserError, match="flow.pt.*sha256"):
+        W.load_flow(path)
+
+
+def test_file_not_in_manifest_is_refused(folder):
+    manifest = json.loads((folder / "manifest.json").read_text())
+    del manifest["files"]["detector.pt"]
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(UserError, match="not listed"):
+        W.load_detector(folder / "detector.pt")
+
+
+def test_damaged_manifest_is_a_user_error(folder):
+    (folder / "manifest.json").write_text("{not json")
+    with pytest.raises(UserError, match="manifest"):
+        W.load_detector(folder / "detector.pt")
+
+
+def test_flow_of_another_detector_is_refused(folder):
+    other = CenterNetDetector(DetectorConfig(score_threshold=0.5))
+    W.save_weights(folder / "detector.pt", "detector", other.config.to_dict(), other.state_dict(), {})
+    with pytest.raises(UserError, match="another detector"):
+        W.load_flow(folder / "flow.pt")
+
+
+def test_wrong_kind_is_refused(folder):
+    (folder / "flow.pt").replace(folder / "detector.pt")
+    manifest = json.loads((folder / "manifest.json").read_text())
+    manifest["files"]["detector.pt"] = manifest["files"].pop("flow.pt")
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(UserError, match="not a glowsim detector weights file"):
+        W.load_detector(folder / "detector.pt")
+
+
+def test_saved_file_loads_with_weights_only(folder):
+    payload = torch.load(folder / "detector.pt", weights_only=True)
+    assert payload["format"] == W.FORMAT and payload["kind"] == "detector"
