@@ -111,6 +111,10 @@ def render_table(results: dict[str, Any]) -> str:
     lines.append(_row("evaluations", [_f1(s["evaluations"] / per) for s in strat]))
     lines.append(_row("camera s (real D435)", [_f1(s["camera_s"] / per) for s in strat]))
     lines.append(_row("simulated wall s", [f"{s['wall_s'] / per:.2f}" for s in strat]))
+    wall = sum(s["wall_s"] for s in strat) / per
+    lines += ["", f"All {len(order)} strategies together: {wall:.1f} s of simulated wall time per "
+              "view (one worker), against about 325 s per view for the robot's four conditions "
+              "(the authors' image time stamps)."]
     lines += ["", "## Chosen options (median over views)", "", head, rule]
     for opt in _options(strat):
         lines.append(_row(opt, [_median_option(s, opt) for s in strat]))

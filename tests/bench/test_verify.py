@@ -1,6 +1,6 @@
 """`glowsim verify`: a run matches its golden file; a changed option, count or image is named
 (view, strategy, old and new) and exits non-zero; --update rewrites on purpose and says what
-changed; two runs and --jobs 1/2 give identical golden data."""
+changed; capture twice gives identical bytes (--jobs 1 vs 2: test_runner.py)."""
 from __future__ import annotations
 
 import json
@@ -34,7 +34,6 @@ def test_update_then_verify_matches(setup, tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
     assert verify(setup, golden) == 0
     assert "matches" in capsys.readouterr().out
-    assert verify(setup, golden, jobs=2) == 0          # --jobs 2: the same bits
 
 
 def test_a_changed_option_count_or_image_is_named(setup, tmp_path, capsys):
