@@ -346,7 +346,22 @@ def _init_worker(config: BenchConfig, render_dir: str, run_id: str) -> None:
 
     torch.set_num_threads(int(config.threads))
     torch.use_deterministic_algorithms(True, warn_only=True)
+    _watch_parent(os.getppid())
     _WORKER = Worker(config, Path(render_dir), run_id)
+
+
+def _watch_parent(parent: int) -> None:
+    """End this worker when the runner that started it is gone (killed, not stopped cleanly), so
+    no orphan keeps computing; a daemon thread that looks once a second."""
+    import threading
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="glowsim-parent-watch", daemon=True).start()
 
 
 def _run_in_worker(task: tuple[int, str]) -> tuple[int, str, float]:
