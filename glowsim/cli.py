@@ -140,14 +140,14 @@ def train() -> None:
 
 
 def _train_options(f):
-    f = click.option("--data", "data_dir", type=click.Path(path_type=Path), required=True,
-                     help="data set folder from `glowsim data make`")(f)
+    f = click.option("--threads", type=int, default=None, help="torch CPU threads")(f)
+    f = click.option("--device", default="cpu", show_default=True, help="torch device (cpu, cuda)")(f)
+    f = click.option("--tiny", is_flag=True, help="CI mode: 8+8 images, one epoch; needs --out")(f)
+    f = click.option("--seed", type=int, default=0, show_default=True)(f)
     f = click.option("--out", "out", type=click.Path(path_type=Path), default=None,
                      help="weights folder (default: assets/models)")(f)
-    f = click.option("--seed", type=int, default=0, show_default=True)(f)
-    f = click.option("--tiny", is_flag=True, help="CI mode: 8+8 images, one epoch; needs --out")(f)
-    f = click.option("--device", default="cpu", show_default=True, help="torch device (cpu, cuda)")(f)
-    return click.option("--threads", type=int, default=None, help="torch CPU threads")(f)
+    return click.option("--data", "data_dir", type=click.Path(path_type=Path), required=True,
+                        help="data set folder from `glowsim data make`")(f)
 
 
 @train.command("detector")
@@ -179,6 +179,46 @@ def train_flow_cmd(data_dir: Path, out: Path | None, seed: int, tiny: bool, devi
 
     train_flow_command(data_dir, out, detector_path=detector, epochs=epochs, batch_size=batch_size,
                        lr=lr, seed=seed, tiny=tiny, device=device, threads=threads)
+
+
+# ------------------------------------------------------------------- ood, correlate (perception)
+def _experiment_options(f):
+    f = click.option("--flow", "flow", type=click.Path(path_type=Path), default=None,
+                     help="flow weights (default: assets/models/flow.pt)")(f)
+    f = click.option("--detector", "detector", type=click.Path(path_type=Path), default=None,
+                     help="detector weights (default: assets/models/detector.pt)")(f)
+    f = click.option("--spp", type=int, default=16, show_default=True, help="samples per pixel of the renders")(f)
+    f = click.option("--seed", type=int, default=0, show_default=True)(f)
+    return click.option("--data", "data_dir", type=click.Path(path_type=Path), default=None,
+                        help="use this data set's validation split as in-distribution images "
+                             "(default: render held-out family members)")(f)
+
+
+@cli.command("ood")
+@click.option("--out", "out", type=click.Path(path_type=Path), default=Path("out/ood"), show_default=True)
+@click.option("--views", type=int, default=16, show_default=True, help="images per OOD set")
+@click.option("--id-views", type=int, default=32, show_default=True, help="in-distribution images rendered when --data is not given")
+@_experiment_options
+def ood_cmd(out: Path, views: int, id_views: int, data_dir: Path | None, seed: int, spp: int,
+            detector: Path | None, flow: Path | None) -> None:
+    """TPR@5%FPR and AUROC of -log p and of the mean gradient on four OOD sets (paper Tables I-II)."""
+    from glowsim.perception.commands import ood_command
+
+    ood_command(out, data_dir=data_dir, views=views, id_views=id_views, seed=seed, spp=spp,
+                detector_path=detector, flow_path=flow)
+
+
+@cli.command("correlate")
+@click.option("--out", "out", type=click.Path(path_type=Path), default=Path("out/correlate"), show_default=True)
+@click.option("--views", type=int, default=24, show_default=True, help="views per exposure setting")
+@_experiment_options
+def correlate_cmd(out: Path, views: int, data_dir: Path | None, seed: int, spp: int,
+                  detector: Path | None, flow: Path | None) -> None:
+    """Mean gradient inside correct vs incorrect boxes, in and out of distribution."""
+    from glowsim.perception.commands import correlate_command
+
+    correlate_command(out, data_dir=data_dir, views=views, seed=seed, spp=spp,
+                      detector_path=detector, flow_path=flow)
 
 
 # ------------------------------------------------------------------------------- bench (issue 5)

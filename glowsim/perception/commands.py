@@ -57,3 +57,19 @@ def train_flow_command(data_dir: Path, out: Path | None, **kw: Any) -> None:
     entry = train_flow(data_dir, out, **kw)
     click.echo(f"wrote {Path(out) if out else 'assets/models'}/flow.pt ({entry['bytes'] / 1e6:.1f} MB, "
                f"sha256 {entry['sha256'][:12]}…) and its manifest entry")
+
+
+def ood_command(out: Path, **kw: Any) -> None:
+    from glowsim.perception.ood import run_ood, table
+
+    res = run_ood(out, **kw)
+    click.echo(table(res))
+    click.echo(f"wrote {out}/ood.json, ood.md and ood.png in {res['seconds']:.0f} s")
+
+
+def correlate_command(out: Path, **kw: Any) -> None:
+    from glowsim.perception.correlate import run_correlate, table
+
+    res = run_correlate(out, **kw)
+    click.echo(table(res))
+    click.echo(f"wrote {out}/correlate.json, correlate.md and correlate.png in {res['seconds']:.0f} s")

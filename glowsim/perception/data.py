@@ -105,21 +105,45 @@ def split_scenes(n_scenes: int, val_fraction: float, seed: int) -> set[int]:
     return set(generator(derive_seed(seed, "data", "split")).permutation(n_scenes)[:n_val].tolist())
 
 
-class _Capturer:
-    """The camera, loaded once: auto-exposure convergence, perturbation, capture, 2×2 reduction."""
+class Capturer:
+    """The camera, loaded once: auto-exposure convergence, a change of options, one capture at
+    640×480, reduction to the working size by the detector's own k×k area mean.
 
-    def __init__(self, cfg: DataConfig) -> None:
+    `mode` says which options the capture uses:
+    - "perturbed": the auto-converged options, perturbed (`perturb`) — the training distribution;
+    - "default": the device defaults (`CameraParams.default()`, auto modes off), as the paper's
+      "default parameters" captures;
+    - a number f: the auto-converged options with the exposure multiplied by f (f = 1/16, 16: the
+      strongly under- and over-exposed sets of the OOD experiment).
+    """
+
+    def __init__(self, cfg: DataConfig | None = None) -> None:
         from glowsim.sensor.camera import Camera
         from glowsim.sensor.params import CameraParams
 
+        cfg = cfg or DataConfig(images=2, seed=0)
         self.cam = Camera(cfg.camera)
-        self.start = CameraParams.default().replace(auto_exposure=True, auto_white_balance=True)
+        self.defaults = CameraParams.default()
+        self.start = self.defaults.replace(auto_exposure=True, auto_white_balance=True)
         self.k = cfg.render_resolution[0] // cfg.resolution[0]
 
-    def __call__(self, hdr: np.ndarray, seed: int) -> tuple[np.ndarray, dict[str, Any]]:
-        prep = self.cam.prepare(hdr)
+    def _options(self, prep: Any, seed: int, mode: str | float) -> tuple[Any, Any]:
+        if mode == "default":
+            return self.defaults, self.defaults
         converged = self.cam.auto_converge(prep, self.start, derive_seed(seed, "ae"))
-        params = perturb(converged, generator(derive_seed(seed, "perturb")))
+        if mode == "perturbed":
+            return converged, perturb(converged, generator(derive_seed(seed, "perturb")))
+        if isinstance(mode, (int, float)) and not isinstance(mode, bool) and mode > 0:
+            return converged, converged.replace(exposure=converged.exposure * float(mode),
+                                                auto_exposure=False, auto_white_balance=False)
+        raise ValueError(f"capture mode must be 'perturbed', 'default' or a positive exposure "
+                         f"factor, got {mode!r}")
+
+    def __call__(self, hdr: np.ndarray, seed: int, mode: str | float = "perturbed"
+                 ) -> tuple[np.ndarray, dict[str, Any]]:
+        """uint8 H×W×3 at the working size, and the options (converged and used)."""
+        prep = self.cam.prepare(hdr)
+        converged, params = self._options(prep, seed, mode)
         cap = self.cam.capture(prep, params, derive_seed(seed, "capture"))
         img = cap.images[0:1].float()
         if self.k > 1:
@@ -141,7 +165,7 @@ def _scale_ann(ann: dict[str, Any], s: float, cat_ids: dict[str, int], names: tu
             "ignore": int(ann.get("ignore", 0)), **keep}
 
 
-def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: _Capturer,
+def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: Capturer,
                 val: set[int], bar: tqdm) -> list[dict[str, Any]]:
     from glowsim.scene.dataset import load_render
     from glowsim.scene.family import write_family_scene
@@ -192,7 +216,7 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
     else:
         write_json_atomic(cfg_path, cfg.to_dict())
     val = split_scenes(cfg.scenes, cfg.val_fraction, seed)
-    capturer = _Capturer(cfg)
+    capturer = Capturer(cfg)
     parts = out / "parts"
     parts.mkdir(exist_ok=True)
     t0 = time.time()

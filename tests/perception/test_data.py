@@ -70,7 +70,7 @@ def fakes(monkeypatch):
     monkeypatch.setattr(sf, "write_family_scene", f.write_family_scene)
     monkeypatch.setattr(sr, "render_scene", f.render_scene)
     monkeypatch.setattr(sd, "load_render", f.load_render)
-    monkeypatch.setattr(D, "_Capturer", _FakeCapturer)
+    monkeypatch.setattr(D, "Capturer", _FakeCapturer)
     return f
 
 
@@ -138,8 +138,14 @@ def test_perturbation_is_modest_and_switches_auto_off():
 
 def test_real_camera_capture_path():
     pytest.importorskip("glowsim.sensor.camera")
-    cap = D._Capturer(D.DataConfig(images=2, seed=0))
+    cap = D.Capturer(D.DataConfig(images=2, seed=0))
     hdr = np.full((480, 640, 3), 0.2, np.float32)
     arr, cam = cap(hdr, 123)
     assert arr.shape == (240, 320, 3) and arr.dtype == np.uint8
     assert cam["params"]["auto_exposure"] is False and "converged" in cam
+    dark, c_dark = cap(hdr, 123, mode=1 / 16)
+    assert c_dark["params"]["exposure"] < cam["converged"]["exposure"] and dark.mean() < arr.mean()
+    _, c_def = cap(hdr, 123, mode="default")
+    assert c_def["params"]["exposure"] == 166
+    with pytest.raises(ValueError, match="capture mode"):
+        cap(hdr, 1, mode="auto")
