@@ -26,9 +26,9 @@ MANIFEST = "manifest.json"
 DEFAULT_FILES = {"detector": "detector.pt", "flow": "flow.pt"}
 # How to make the shipped weights from scratch (docs/perception.md explains the numbers).
 REGENERATE = {
-    "detector": ("glowsim data make --out data/indist --images 6000 --seed 0 && "
-                 "glowsim train detector --data data/indist"),
-    "flow": "glowsim train flow --data data/indist",
+    "detector": ("glowsim data make --out out/indist --images 6000 --seed 0 && "
+                 "glowsim train detector --data out/indist"),
+    "flow": "glowsim train flow --data out/indist",
 }
 
 
