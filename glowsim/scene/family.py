@@ -469,12 +469,23 @@ def _table_bsdf(rng: np.random.Generator, ood: bool, half: tuple[float, float]) 
     return _diffuse(_refl_rgb(_hsv(u(), 0.75 + 0.2 * u(), 0.3 + 0.5 * u())))  # saturated colour
 
 
+# Irradiance at the table centre from the ceiling light, in the renderer's units (the benchmark
+# scene's lamp has radiance 100 in the same units). With the d435 preset's calibrated radiometric
+# constant (~2.4e3 e-/s per unit radiance, benchmarks/calibration/) a mid-grey table under 40-160
+# units is 0.5-2x as bright as needed for a well-exposed frame at the default 16.6 ms exposure and
+# gain 64, the range over which the camera's auto-exposure converges inside its limits, as a
+# normally lit office table does for the real D435. (An earlier 1.5-6 left auto-exposure pinned
+# at its limits with mean codes of 15-40.)
+ROOM_IRRADIANCE = (40.0, 160.0)
+
+
 def _lights(rng: np.random.Generator, ood: bool) -> tuple[str, list[tuple[str, str]]]:
     """Ceiling light(s) and ambient: the xml and the ``<default>`` parameters it uses
     (``ceiling_radiance`` and, for a second OOD light, ``ceiling_radiance_2``, as "r, g, b";
     ``ambient``, a grey radiance)."""
     u = rng.random
-    target_e = math.exp(math.log(1.5) + (math.log(6.0) - math.log(1.5)) * u())  # irradiance at origin
+    lo, hi = ROOM_IRRADIANCE
+    target_e = math.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * u())  # irradiance at origin
     n_lights = 1 if not ood else 1 + int(u() < 0.5)
     xml = []
     defaults: list[tuple[str, str]] = []
