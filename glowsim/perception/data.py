@@ -178,7 +178,7 @@ def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: Capt
         xml = write_family_scene(scene_seed, work / "scene.xml", variant=cfg.family_variant)
         render_scene(xml, work / "render", views=n_views, seed=scene_seed, spp=cfg.spp,
                      resolution=cfg.render_resolution, max_depth=cfg.max_depth,
-                     cache_root=work / "cache", progress=False)
+                     progress=False)   # through the shared render cache: a re-run re-captures only
         views = load_render(work / "render")
         cat_ids = {n: k + 1 for k, n in enumerate(DEFAULT_CLASSES)}
         s = 1.0 / capturer.k
