@@ -267,14 +267,18 @@ def _render_missing(scene_path: Path, settings: RenderSettings, items: list, cac
             _render_items(str(scene_path), settings, items, str(cache.root),
                           on_done=lambda: bar.update(1))
             return
-        chunk = max(1, min(8, recycle_every))
-        per_child = max(1, recycle_every // chunk)
-        with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"),
-                                 max_tasks_per_child=per_child, initializer=_worker_init) as ex:
-            futs = [ex.submit(_render_items, str(scene_path), settings, items[i:i + chunk],
-                              str(cache.root)) for i in range(0, len(items), chunk)]
-            for fut in as_completed(futs):
-                bar.update(len(fut.result()))
+        # A fresh worker process for every `recycle_every` views. (ProcessPoolExecutor's own
+        # max_tasks_per_child hung here on Python 3.11 once a worker was replaced.)
+        ctx = get_context("spawn")
+        for i in range(0, len(items), recycle_every):
+            with ProcessPoolExecutor(max_workers=1, mp_context=ctx,
+                                     initializer=_worker_init) as ex:
+                group = items[i:i + recycle_every]
+                chunk = max(1, min(8, len(group)))
+                futs = [ex.submit(_render_items, str(scene_path), settings, group[j:j + chunk],
+                                  str(cache.root)) for j in range(0, len(group), chunk)]
+                for fut in as_completed(futs):
+                    bar.update(len(fut.result()))
     finally:
         bar.close()
 
