@@ -93,7 +93,11 @@ class _Renderer:
         self.integrator = (scene.integrator() if spec.has_integrator and scene.integrator()
                            else mi.load_dict({"type": "path", "max_depth": settings.max_depth}))
         self.aov = mi.load_dict({"type": "aov", "aovs": "si:shape_index"})
-        reg = np.asarray(dr.reinterpret_array(mi.UInt32, scene.shapes_dr()), dtype=np.int64)
+        self._scalar = mi.variant().startswith("scalar")
+        if self._scalar:   # scalar variants: shape_index is the position in scene.shapes(), + 1
+            reg = np.arange(1, len(scene.shapes()) + 1, dtype=np.int64)
+        else:              # JIT variants: Dr.Jit's registry id of the shape
+            reg = np.asarray(dr.reinterpret_array(mi.UInt32, scene.shapes_dr()), dtype=np.int64)
         shapes = scene.shapes()
         # registry id -> instance id (1-based position in loaded.objects); 0 for scenery
         self.lut = np.zeros(int(reg.max()) + 2 if reg.size else 1, dtype=np.uint16)
@@ -147,7 +151,8 @@ class _Renderer:
             if n == 0:
                 continue
             solo = self._ids(self._solo_scene(k), id_sensor, seed)
-            full = int((solo == self._reg[obj.shape_index]).sum())
+            solo_id = 1 if self._scalar else self._reg[obj.shape_index]
+            full = int((solo == solo_id).sum())
             ys, xs = np.nonzero(mask)
             x0, y0, x1, y1 = int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
             frac = n / max(full, n)

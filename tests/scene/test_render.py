@@ -127,3 +127,23 @@ def test_worker_recycling_gives_same_result(simple_scene, tmp_path):
                 cache_root=tmp_path / "c2", recycle_every=1)   # one worker process per view
     for i in range(3):
         assert (a / f"view_{i:03d}/hdr.exr").read_bytes() == (b / f"view_{i:03d}/hdr.exr").read_bytes()
+
+
+def test_scalar_variant_ground_truth(simple_scene, tmp_path):
+    """The scalar fallback maps shape_index (position + 1 there) to the same objects."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "scalar"
+    code = ("import sys; from glowsim.cli import main; sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.run([sys.executable, "-c", code, "render", str(simple_scene), "--views", "1",
+                           "--spp", "2", "--resolution", "64x48", "--variant", "scalar_rgb",
+                           "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    (view,) = load_render(out)
+    assert view.meta["variant"] == "scalar_rgb"
+    by_shape = {a["shape_id"]: a for a in view.annotations}
+    assert set(by_shape) == {"apple", "book__1"}
+    apple = view.instances == by_shape["apple"]["instance_id"]
+    assert int(np.argmax(view.hdr[apple].mean(axis=0))) == 0      # the red object
+    assert by_shape["apple"]["visible_fraction"] == pytest.approx(1.0)
