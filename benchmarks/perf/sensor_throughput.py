@@ -77,13 +77,14 @@ def main() -> None:
     once()                                  # warm-up (allocator, caches, thread pool)
     if args.device.startswith("cuda"):
         torch.cuda.synchronize()
-    rates = []
+    rates, cpu = [], []
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         once()
         if args.device.startswith("cuda"):
             torch.cuda.synchronize()
         rates.append(args.batch / (time.perf_counter() - t0))
+        cpu.append((time.process_time() - c0) / args.batch)
     h, w = hdr.shape[:2]
     what = "capture_float fwd+bwd" if args.float_path else "capture (uint8)"
     print(f"{what}, {w}x{h}, batch {args.batch}, preset {args.preset}, device {args.device}")
@@ -92,6 +93,11 @@ def main() -> None:
     print(f"prepare (once per view): {prep_s * 1e3:.0f} ms")
     print(f"images/s: median {statistics.median(rates):.1f}  (min {min(rates):.1f}, max {max(rates):.1f}, "
           f"{args.repeats} batches)")
+    # CPU time per image does not depend on what else runs on a shared machine: the rate the
+    # threads would reach on cores of their own
+    per = statistics.median(cpu)
+    print(f"CPU time per image: median {per * 1e3:.2f} ms  → {torch.get_num_threads() / per:.0f} images/s "
+          f"on {torch.get_num_threads()} idle cores")
 
 
 if __name__ == "__main__":

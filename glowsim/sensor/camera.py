@@ -147,8 +147,7 @@ class Camera:
         if params.ndim != 2 or params.shape[1] != len(names):
             raise SensorInputError(f"params must have shape (B, {len(names)}) for options "
                                    f"{', '.join(names)}; got {tuple(params.shape)}")
-        b = params.shape[0]
-        _, seeds = _batch([CameraParams()] * b, seed)
+        seeds = _seeds(seed, params.shape[0])
         base = CameraParams.default() if base is None else base
         opts = _option_tensors_diff(params.to(view.phi.dtype), names, base)
         z = self._noise(view.phi, seeds)
@@ -187,7 +186,7 @@ class Camera:
 
 # ----------------------------------------------------------------------------------- helpers
 _POOL_LOCK = threading.Lock()
-_POOL: list[ThreadPoolExecutor] = []
+_POOLS: dict[int, ThreadPoolExecutor] = {}      # by number of workers, kept for the process
 
 
 def _map_images(fn: Callable[[int], None], n: int, device: torch.device, workers: int | None) -> None:
@@ -201,14 +200,13 @@ def _map_images(fn: Callable[[int], None], n: int, device: torch.device, workers
             fn(i)
         return
     with _POOL_LOCK:
-        if not _POOL or _POOL[0]._max_workers != nthreads:
-            if _POOL:
-                _POOL.pop().shutdown(wait=True)
-            _POOL.append(ThreadPoolExecutor(nthreads, thread_name_prefix="glowsim-capture"))
+        pool = _POOLS.get(nthreads)
+        if pool is None:
+            pool = _POOLS[nthreads] = ThreadPoolExecutor(nthreads, thread_name_prefix="glowsim-capture")
         before = torch.get_num_threads()
         torch.set_num_threads(1)          # workers start (and stay) single-threaded
         try:
-            for f in [_POOL[0].submit(fn, i) for i in range(n)]:
+            for f in [pool.submit(fn, i) for i in range(n)]:
                 f.result()
         finally:
             torch.set_num_threads(before)
@@ -256,21 +254,26 @@ def _check_seed(s: object) -> int:
     return int(s)
 
 
+def _seeds(seed: int | Sequence[int], n: int | None = None) -> list[int]:
+    """Validated seeds; a single one is repeated to n."""
+    seeds = [_check_seed(s) for s in ([seed] if isinstance(seed, numbers.Integral) else list(seed))]
+    if n is not None and len(seeds) == 1:
+        seeds = seeds * n
+    if n is not None and len(seeds) != n:
+        raise SensorInputError(f"{n} settings but {len(seeds)} seeds", "give one seed, or one per setting")
+    return seeds
+
+
 def _batch(params: CameraParams | Sequence[CameraParams], seed: int | Sequence[int]
            ) -> tuple[list[CameraParams], list[int]]:
+    """Settings and seeds of equal length (a single setting or seed is broadcast)."""
     plist = [params] if isinstance(params, CameraParams) else list(params)
     if not plist or not all(isinstance(p, CameraParams) for p in plist):
         raise SensorInputError("params must be a CameraParams or a non-empty sequence of them")
-    seeds = [seed] if isinstance(seed, numbers.Integral) else list(seed)
-    seeds = [_check_seed(s) for s in seeds]
-    if len(seeds) == 1 and len(plist) > 1:
-        seeds = seeds * len(plist)
-    elif len(plist) == 1 and len(seeds) > 1:
+    seeds = _seeds(seed)
+    if len(plist) == 1 and len(seeds) > 1:
         plist = plist * len(seeds)
-    if len(seeds) != len(plist):
-        raise SensorInputError(f"{len(plist)} settings but {len(seeds)} seeds",
-                               "give one seed, or one per setting")
-    return plist, seeds
+    return plist, _seeds(seeds, len(plist))
 
 
 def _option_tensors(plist: Sequence[CameraParams], like: torch.Tensor) -> dict[str, torch.Tensor]:

@@ -3,15 +3,17 @@
 Stages, in order (each a function of (B, 3, H, W) tensors with per-sample (B, 1, 1, 1) parameters):
 
 1. demosaic       bilinear RGGB interpolation (skipped for a three-value-per-pixel sensor)
-2. colour         x = CCM · diag(wb(T)) · v / (white − black)   (white balance, then colour correction)
+2. colour         x = CCM · min(diag(wb(T)) · v / (white − black), 1)   (white balance, highlight
+                  clip, colour correction)
 3. backlight      x ← x · G,  G = clamp((Y_ref / Ȳ_local)^(s·bc), 1, G_max)   (shadow lifting)
-4. tone curve     y = ((x + ε)^p − ε^p) / ((1 + ε)^p − ε^p),  p = 300 / (2.2 · gamma)
+4. tone curve     y = ((x + ε)^p − ε^p) / ((1 + ε)^p − ε^p),  p = 300 / (γ_ref · gamma)
+                  (γ_ref = 3: the UVC reading gamma = 100·γ, y ≈ x^(1/γ); 300 → x^(1/3))
 5. YCbCr adjust   Y ← c·(Y + κ·(Y − blur(Y)) − ½) + ½ + brightness/255,  C ← (sat/64)·R(hue)·C,
                   c = contrast/50, κ = sharpen_max · sharpness/100 (unsharp mask on luma)
 6. quantisation   code = floor(clamp(255·out + ½, 0, 255.5))
 
 Stages 4–6 are affine after the power, so they are folded into one 3×3 matrix and offset per
-sample (`post_matrix`), plus the luma sharpening term.
+sample (`post_coefficients`), plus the luma sharpening term.
 """
 from __future__ import annotations
 
@@ -45,8 +47,8 @@ class IspConfig:
     colour_correction: bool = True        # False: identity CCM (and raw = scene RGB)
     ccm: tuple[tuple[float, ...], ...] = CCM_DEFAULT
     raw_sensitivity: tuple[float, float, float] = RAW_SENSITIVITY_DEFAULT
-    highlight_clip: bool = False          # clip white-balanced raw at 1 before the CCM (D435: no,
-                                          # which is why its blown-out lamp looks pink)
+    highlight_clip: bool = True           # clip white-balanced raw at 1 before the CCM, so a blown-
+                                          # out white stays white (the real captures' lamp core)
     backlight: bool = True                # False: the backlight option does nothing
     blc_strength: float = 0.5             # s: the lifting exponent when the switch is on
     blc_reference: float = 0.18           # Y_ref: local mean level below which shadows are lifted
@@ -54,7 +56,7 @@ class IspConfig:
     blc_block_px: int = 16                # the local mean is taken over blocks of this size (at 640 wide)
     tone_curve: bool = True               # False: linear output (gamma option ignored)
     tone_epsilon: float = 1e-3            # ε: keeps the curve's slope finite at black
-    gamma_reference: float = 2.2          # the display gamma at the default gamma option (300)
+    gamma_reference: float = 3.0          # γ at the default gamma option 300 (UVC: gamma = 100·γ)
     sharpen: bool = True
     sharpen_max: float = 1.5              # κ at sharpness 100
     reference_width: int = 640
@@ -220,7 +222,8 @@ def tone_epsilon(cfg: IspConfig) -> float:
 
 
 def tone_exponent(gamma: torch.Tensor, cfg: IspConfig) -> torch.Tensor:
-    """p = 1 / (gamma_reference · gamma/300): 300 → 1/2.2, 100 → 1.36 (darker), 500 → 0.27."""
+    """p = 1 / (gamma_reference · gamma/300); with the UVC reading γ_ref = 3, p = 100/gamma:
+    300 → 1/3, 100 → 1 (linear), 500 → 1/5. Higher gamma lifts the midtones."""
     if not cfg.tone_curve:
         return torch.ones_like(gamma)
     return 300.0 / (cfg.gamma_reference * gamma)
@@ -248,6 +251,7 @@ def tone_affine(p: torch.Tensor, cfg: IspConfig) -> tuple[torch.Tensor, torch.Te
 _RGB2YCC = torch.tensor([[0.299, 0.587, 0.114],
                          [-0.299 / 1.772, -0.587 / 1.772, 0.886 / 1.772],
                          [0.701 / 1.402, -0.587 / 1.402, -0.114 / 1.402]], dtype=torch.float64)
+_YCC2RGB = torch.linalg.inv(_RGB2YCC)
 
 
 def post_coefficients(opts: dict[str, torch.Tensor], a: torch.Tensor, b: torch.Tensor, cfg: IspConfig
@@ -264,8 +268,7 @@ def post_coefficients(opts: dict[str, torch.Tensor], a: torch.Tensor, b: torch.T
     """
     contrast, saturation, hue, brightness = (opts[k] for k in ("contrast", "saturation", "hue", "brightness"))
     dt, dev = contrast.dtype, contrast.device
-    fwd = _RGB2YCC.to(dt).to(dev)
-    inv = torch.linalg.inv(_RGB2YCC).to(dt).to(dev)
+    fwd, inv = _RGB2YCC.to(dev, dt), _YCC2RGB.to(dev, dt)
     c = contrast / 50.0
     th = hue * (math.pi / 180.0)
     cos, sin = torch.cos(th) * saturation / 64.0, torch.sin(th) * saturation / 64.0

@@ -47,7 +47,7 @@ OPTIONS: tuple[Option, ...] = (
     Option("sharpness", 50, 0, 100, 1, "UVC units",
            "unsharp-mask amount on luma, proportional to sharpness"),
     Option("gamma", 300, 100, 500, 1, "UVC units (×100)",
-           "tone-curve exponent 1/(2.2·gamma/300): 300 = the sRGB-like default, higher = brighter"),
+           "tone curve y = x^(1/γ), γ = gamma/100 (UVC); higher = brighter midtones"),
     Option("white_balance", 4600, 2800, 6500, 10, "K",
            "assumed illuminant colour temperature (Planckian locus)"),
     Option("backlight_compensation", 0, 0, 1, 1, "switch",

@@ -17,9 +17,11 @@ from glowsim.sensor.optics import OpticsConfig
 from glowsim.sensor.pixel import PixelConfig
 
 # ---- calibrated constants (benchmarks/calibration/calibrate.py --write-preset rewrites this block)
-D435_RADIOMETRIC_CONSTANT = 1000.0
-D435_GLARE_FRACTION = 0.05
-D435_GLARE_EXPONENT = 2.5
+D435_RADIOMETRIC_CONSTANT = 2399.0
+D435_GLARE_FRACTION = 0.265
+D435_GLARE_EXPONENT = 2.0
+D435_GAMMA_REFERENCE = 3.0
+D435_GLARE_TINT = (1.0, 1.0, 1.0)
 # ---- end of calibrated constants
 
 
@@ -57,8 +59,10 @@ class SensorConfig:
 def _d435() -> SensorConfig:
     return SensorConfig(
         name="d435",
-        optics=OpticsConfig(glare_fraction=D435_GLARE_FRACTION, glare_exponent=D435_GLARE_EXPONENT),
+        optics=OpticsConfig(glare_fraction=D435_GLARE_FRACTION, glare_exponent=D435_GLARE_EXPONENT,
+                            glare_tint=D435_GLARE_TINT),
         pixel=PixelConfig(radiometric_constant=D435_RADIOMETRIC_CONSTANT),
+        isp=IspConfig(gamma_reference=D435_GAMMA_REFERENCE),
     )
 
 

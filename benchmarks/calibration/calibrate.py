@@ -1,0 +1,387 @@
+"""Calibrate the d435 sensor preset against the real D435 captures of the backlit table.
+
+    # renders the benchmark scene twice (its lamp on, and off) into WORK (cached), fits, writes
+    # benchmarks/calibration/result.json and docs/figures/sensor_calibration.png
+    python benchmarks/calibration/calibrate.py --render-views 24 --spp 16 --work out/calibration
+
+    # the same from existing renders of the same views (glowsim render ... --seed S twice, the
+    # second with lamp_radiance=0), and write the fit into glowsim/sensor/presets.py
+    python benchmarks/calibration/calibrate.py --render DIR --ambient-render DIR0 --write-preset
+
+    # develop without Mitsuba: synthetic stand-in views
+    python benchmarks/calibration/calibrate.py --synthetic 8
+
+Statistics (on 0–255 values, luma Y = 0.299 R + 0.587 G + 0.114 B; each is the median over views
+of the per-image value): mean Y, the fraction of pixels with any channel ≥ 250 and the fraction
+with Y < 25. Simulated captures are at the default options, auto modes off, as the reference.
+
+The fit: a render is linear in the emitters, HDR = A + L·B (A: the ambient light alone, B: the
+lamp per unit radiance), and so is the optics: PSF = (1 − η)·core + η·tail(β). Fitted: the
+radiometric constant K, the glare fraction η and the glare tail exponent β (over a grid); with
+--fit-lamp also the lamp radiance L (it trades almost exactly against K, so by default it stays at
+the scene's value), with --fit-gamma also the tone-curve exponent at the default gamma
+(`isp.gamma_reference`; by default the literal UVC reading, γ = gamma/100). The loss is the sum of squared log-errors of the three
+statistics, plus a tenth weight each on the median and the standard deviation of Y (the
+README's other two figures), minimised by bounded Nelder–Mead. Then the glare's colour (factors
+on η for red and blue) is fitted to the colour of the visible part of the reference images (their
+halo is pink), and K and η are refitted with it. The reference images are read,
+never copied; the figure shows 320×240 thumbnails of four of them beside simulated captures.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
+from glowsim.sensor.camera import Camera  # noqa: E402
+from glowsim.sensor.optics import apply_psf, relative_illumination  # noqa: E402
+from glowsim.sensor.params import CameraParams  # noqa: E402
+from glowsim.sensor.presets import preset  # noqa: E402
+
+REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit" / "default_options"
+README_STATS = {"mean_y": 79.6, "frac_clipped": 0.065, "frac_dark": 0.160}
+STATS = ("mean_y", "frac_clipped", "frac_dark")           # the three that must match within ±20 %
+WEIGHTS = {"mean_y": 1.0, "frac_clipped": 1.0, "frac_dark": 1.0, "median_y": 0.1, "std_y": 0.1}
+BETAS = (1.75, 2.0, 2.25, 2.5)                             # glare tail exponents tried
+ETA_MAX = 0.3   # glare fraction bound: beyond it the "image" is mostly halo (the fit drifts there)
+LUMA = np.array([0.299, 0.587, 0.114])
+
+
+# ----------------------------------------------------------------------------------- statistics
+def image_stats(img: np.ndarray) -> dict[str, float]:
+    """Statistics of one uint8 (H, W, 3) image; red_green / blue_green: the colour of the visible,
+    unclipped part (25 ≤ Y, every channel < 250), ratios of channel means."""
+    x = img.astype(np.float64)
+    y = x @ LUMA
+    seen = (y >= 25) & (x.max(-1) < 250)
+    c = x[seen].mean(0) if seen.any() else np.ones(3)
+    return {"mean_y": float(y.mean()), "median_y": float(np.median(y)),
+            "frac_clipped": float((x.max(-1) >= 250).mean()), "frac_dark": float((y < 25).mean()),
+            "std_y": float(y.std()), "red_green": float(c[0] / max(c[1], 1e-6)),
+            "blue_green": float(c[2] / max(c[1], 1e-6))}
+
+
+def summarise(per_image: list[dict[str, float]]) -> dict[str, float]:
+    """Median over images of each statistic (and the interquartile range of the mean)."""
+    out = {k: float(np.median([s[k] for s in per_image])) for k in per_image[0]}
+    q = np.percentile([s["mean_y"] for s in per_image], [25, 75])
+    out["mean_y_iqr"] = [round(float(q[0]), 2), round(float(q[1]), 2)]
+    out["images"] = len(per_image)
+    return out
+
+
+def reference_images(folder: Path) -> list[np.ndarray]:
+    from PIL import Image
+
+    files = sorted(folder.glob("*.jpg"))
+    if not files:
+        sys.exit(f"calibrate: no reference JPEGs in {folder}")
+    return [np.asarray(Image.open(f).convert("RGB")) for f in files]
+
+
+# ------------------------------------------------------------------------------------- the views
+@dataclasses.dataclass
+class View:
+    """One view split into what the fit mixes: core- and tail-convolved sensor-plane irradiance
+    of the ambient part A and of the lamp part B (camera raw, vignetting applied)."""
+
+    core_a: torch.Tensor
+    tail_a: torch.Tensor
+    core_b: torch.Tensor
+    tail_b: torch.Tensor
+
+
+def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0: float,
+                focal: list[float | None], beta: float) -> list[View]:
+    cfg = preset("d435")
+    core_cfg = dataclasses.replace(cfg.optics, glare=False)
+    tail_cfg = dataclasses.replace(cfg.optics, glare=True, glare_fraction=1.0, blur_sigma_px=0.0,
+                                   glare_tint=(1.0, 1.0, 1.0), glare_exponent=beta)
+    cam = torch.as_tensor(cfg.isp.camera_matrix, dtype=torch.float32)
+    views = []
+    for i, hdr in enumerate(hdrs):
+        amb = ambients[i] if ambients is not None else hdr
+        lamp = (hdr - amb) / lamp0 if ambients is not None else np.zeros_like(hdr)
+        parts = []
+        for x in (amb, np.clip(lamp, 0.0, None)):
+            raw = torch.einsum("ij,jhw->ihw", cam, torch.from_numpy(np.ascontiguousarray(x)).permute(2, 0, 1))
+            raw = raw.clamp_min(0.0)
+            v = relative_illumination(raw.shape[1], raw.shape[2], cfg.optics, focal[i])
+            parts += [apply_psf(raw, core_cfg) * v, apply_psf(raw, tail_cfg) * v]
+        views.append(View(parts[0], parts[1], parts[2], parts[3]))
+    return views
+
+
+def simulate(views: list[View], c: dict[str, float]) -> list[np.ndarray]:
+    """Captures at the default options (seed = view index) for constants c (K, L, η, γ_ref)."""
+    tint = tuple(c.get("glare_tint", (1.0, 1.0, 1.0)))
+    cfg = preset("d435").replace(**{"pixel.radiometric_constant": c["radiometric_constant"],
+                                    "optics.glare_fraction": c["glare_fraction"],
+                                    "optics.glare_tint": tint,
+                                    "isp.gamma_reference": c["gamma_reference"]})
+    cam = Camera(cfg)
+    eta = (c["glare_fraction"] * torch.tensor(tint, dtype=torch.float32)).clamp(0, 1).view(3, 1, 1)
+    lamp = c["lamp_radiance"]
+    out = []
+    for i, v in enumerate(views):
+        irr = (1 - eta) * (v.core_a + lamp * v.core_b) + eta * (v.tail_a + lamp * v.tail_b)
+        img = cam.capture(cam.prepare_irradiance(irr), CameraParams.default(), seed=i).images[0]
+        out.append(img.permute(1, 2, 0).numpy())
+    return out
+
+
+def stats_of(views: list[View], c: dict[str, float]) -> dict[str, float]:
+    return summarise([image_stats(im) for im in simulate(views, c)])
+
+
+def loss_of(sim: dict[str, float], ref: dict[str, float]) -> float:
+    return sum(w * math.log(max(sim[n], 1e-4) / ref[n]) ** 2 for n, w in WEIGHTS.items())
+
+
+def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, fit_gamma: bool,
+        start: dict[str, float], max_evals: int) -> tuple[dict[str, float], dict[str, float], float]:
+    """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L]); returns constants, statistics, loss."""
+    from scipy.optimize import minimize
+
+    def unpack(z):
+        return {"radiometric_constant": math.exp(z[0]), "glare_fraction": z[1],
+                "gamma_reference": z[2] if fit_gamma else start["gamma_reference"],
+                "lamp_radiance": math.exp(z[-1]) if fit_lamp else lamp0,
+                "glare_tint": start.get("glare_tint", (1.0, 1.0, 1.0))}
+
+    def loss(z):
+        c = unpack(z)
+        s = stats_of(views, c)
+        err = loss_of(s, ref)
+        print(f"  K={c['radiometric_constant']:9.0f} eta={c['glare_fraction']:.3f} "
+              f"gref={c['gamma_reference']:.2f} L={c['lamp_radiance']:7.2f}  mean Y {s['mean_y']:5.1f} "
+              f"clipped {s['frac_clipped']:.4f} dark {s['frac_dark']:.4f} median {s['median_y']:5.1f} "
+              f"std {s['std_y']:5.1f}  loss {err:.4f}", flush=True)
+        return err
+
+    z0 = [math.log(start["radiometric_constant"]), start["glare_fraction"]]
+    bounds = [(math.log(10.0), math.log(1e8)), (0.005, ETA_MAX)]
+    steps = [0.7, 0.08]
+    if fit_gamma:
+        z0.append(start["gamma_reference"])
+        bounds.append((2.0, 4.5))
+        steps.append(0.5)
+    if fit_lamp:
+        z0.append(math.log(lamp0))
+        bounds.append((math.log(lamp0 / 30), math.log(lamp0 * 30)))
+        steps.append(0.7)
+    simplex = np.vstack([z0] + [np.asarray(z0) + np.eye(len(z0))[i] * steps[i] for i in range(len(z0))])
+    res = minimize(loss, z0, method="Nelder-Mead", bounds=bounds,
+                   options={"maxfev": max_evals, "xatol": 1e-3, "fatol": 1e-5, "initial_simplex": simplex})
+    c = unpack(res.x)
+    return c, stats_of(views, c), float(res.fun)
+
+
+def fit_tint(views: list[View], ref: dict[str, float], c: dict[str, float], max_evals: int
+             ) -> dict[str, float]:
+    """The glare's colour: per-channel factors (red, 1, blue) on η that match the colour of the
+    visible part of the reference images (the real halo is pink)."""
+    from scipy.optimize import minimize
+
+    def loss(z):
+        s = stats_of(views, dict(c, glare_tint=(math.exp(z[0]), 1.0, math.exp(z[1]))))
+        err = (math.log(s["red_green"] / ref["red_green"]) ** 2
+               + math.log(s["blue_green"] / ref["blue_green"]) ** 2)
+        print(f"  tint ({math.exp(z[0]):.3f}, 1, {math.exp(z[1]):.3f})  R/G {s['red_green']:.3f} "
+              f"B/G {s['blue_green']:.3f}  loss {err:.5f}", flush=True)
+        return err
+
+    t0 = c.get("glare_tint", (1.0, 1.0, 1.0))
+    z0 = [math.log(t0[0]), math.log(t0[2])]
+    res = minimize(loss, z0, method="Nelder-Mead", bounds=[(math.log(0.25), math.log(4.0))] * 2,
+                   options={"maxfev": max_evals, "xatol": 1e-3, "fatol": 1e-6,
+                            "initial_simplex": np.array([z0, [z0[0] + 0.5, z0[1]], [z0[0], z0[1] + 0.5]])})
+    return dict(c, glare_tint=(round(math.exp(res.x[0]), 4), 1.0, round(math.exp(res.x[1]), 4)))
+
+
+# ------------------------------------------------------------------------------------- loading
+def load_hdrs(folder: Path, limit: int | None) -> tuple[list[np.ndarray], list[dict]]:
+    from glowsim.imageio import read_exr
+
+    dirs = sorted(p for p in Path(folder).glob("view_*") if (p / "hdr.exr").exists())[:limit]
+    if not dirs:
+        sys.exit(f"calibrate: no view_*/hdr.exr in {folder}")
+    metas = [json.loads((d / "meta.json").read_text()) for d in dirs]
+    return [read_exr(d / "hdr.exr") for d in dirs], metas
+
+
+def scene_lamp_radiance(scene: Path) -> float:
+    m = re.search(r'<default\s+name="lamp_radiance"\s+value="([^"]+)"', scene.read_text())
+    if not m:
+        sys.exit(f"calibrate: {scene} has no <default name=\"lamp_radiance\" .../>")
+    return float(m.group(1))
+
+
+def render_pair(work: Path, views: int, spp: int, seed: int) -> tuple[Path, Path]:
+    from glowsim.scene.render import render_scene
+
+    scene = REPO / "scenes" / "tabletop_backlit.xml"
+    lit = render_scene(scene, work / "lit", views=views, seed=seed, spp=spp)
+    dark = render_scene(scene, work / "ambient", views=views, seed=seed, spp=spp,
+                        params={"lamp_radiance": 0})
+    return lit, dark
+
+
+# -------------------------------------------------------------------------------------- outputs
+def figure(real: list[np.ndarray], sim: list[np.ndarray], path: Path, caption: str) -> None:
+    """Four real captures (top) above four simulated ones (bottom), 320×240 each."""
+    from PIL import Image, ImageDraw
+
+    tw, th, pad, head = 320, 240, 4, 22
+    n = min(4, len(real), len(sim))
+    sheet = Image.new("RGB", (n * (tw + pad) + pad, 2 * (th + head) + pad + 18), "white")
+    draw = ImageDraw.Draw(sheet)
+    for row, (label, imgs) in enumerate((("real D435, default options", real),
+                                         ("glowsim d435 preset, default options", sim))):
+        y0 = row * (th + head)
+        draw.text((pad, y0 + 5), label, fill="black")
+        picks = np.linspace(0, len(imgs) - 1, n).round().astype(int)
+        for j, k in enumerate(picks):
+            thumb = Image.fromarray(imgs[k]).resize((tw, th), Image.BILINEAR)
+            sheet.paste(thumb, (pad + j * (tw + pad), y0 + head))
+    draw.text((pad, 2 * (th + head) + 2), caption, fill="black")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    from glowsim.io import atomic_path
+
+    with atomic_path(path) as tmp:
+        sheet.save(tmp, format="PNG")
+
+
+def write_preset(values: dict[str, float]) -> None:
+    """Rewrite the calibrated block of glowsim/sensor/presets.py."""
+    path = REPO / "glowsim" / "sensor" / "presets.py"
+    text = path.read_text()
+    for name, key in (("D435_RADIOMETRIC_CONSTANT", "radiometric_constant"),
+                      ("D435_GLARE_FRACTION", "glare_fraction"), ("D435_GLARE_EXPONENT", "glare_exponent"),
+                      ("D435_GAMMA_REFERENCE", "gamma_reference"), ("D435_GLARE_TINT", "glare_tint")):
+        value = values[key]
+        literal = f"({', '.join(f'{v:.4g}' for v in value)})" if isinstance(value, tuple) else f"{value:.6g}"
+        text, n = re.subn(rf"^{name} = .*$", f"{name} = {literal}", text, flags=re.M)
+        if n != 1:
+            sys.exit(f"calibrate: cannot find {name} in {path}")
+    path.write_text(text)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--render", type=Path, help="glowsim render folder of the benchmark scene")
+    src.add_argument("--render-views", type=int, help="render this many views (twice) into --work")
+    src.add_argument("--synthetic", type=int, help="use this many synthetic stand-in views")
+    ap.add_argument("--ambient-render", type=Path, help="the same views rendered with lamp_radiance=0")
+    ap.add_argument("--work", type=Path, default=REPO / "out" / "calibration")
+    ap.add_argument("--spp", type=int, default=16)
+    ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--views", type=int, default=None, help="use at most this many views")
+    ap.add_argument("--reference", type=Path, default=REFERENCE)
+    ap.add_argument("--max-evals", type=int, default=120)
+    ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "calibration" / "result.json")
+    ap.add_argument("--figure", type=Path, default=REPO / "docs" / "figures" / "sensor_calibration.png")
+    ap.add_argument("--write-preset", action="store_true", help="write the fit into presets.py")
+    ap.add_argument("--fit-lamp", action="store_true", help="fit the lamp radiance too (needs --ambient-render)")
+    ap.add_argument("--fit-gamma", action="store_true", help="fit isp.gamma_reference too")
+    ap.add_argument("--no-tint", action="store_true", help="keep the glare grey (no colour fit)")
+    ap.add_argument("--beta", type=float, default=None, help=f"glare tail exponent (default: try {BETAS})")
+    args = ap.parse_args()
+    torch.manual_seed(0)
+    t0 = time.perf_counter()
+
+    real = reference_images(args.reference)
+    ref = summarise([image_stats(im) for im in real])
+    print(f"reference ({ref['images']} images): mean Y {ref['mean_y']:.1f}, clipped "
+          f"{ref['frac_clipped']:.4f}, dark {ref['frac_dark']:.4f}, median Y {ref['median_y']:.1f}, "
+          f"std Y {ref['std_y']:.1f} (README: {README_STATS})")
+
+    scene = REPO / "scenes" / "tabletop_backlit.xml"
+    source: dict = {}
+    if args.synthetic:
+        from glowsim.sensor.synthetic import backlit_hdr
+
+        lamp0 = 100.0
+        hdrs = [backlit_hdr(480, 640, seed=i, lamp_radiance=lamp0) for i in range(args.synthetic)]
+        ambients = [backlit_hdr(480, 640, seed=i, lamp_radiance=0.0, ambient=0.02) for i in range(args.synthetic)]
+        focal = [None] * len(hdrs)
+        source = {"synthetic_views": args.synthetic, "note": "stand-in, not the benchmark scene"}
+    else:
+        render_dir, ambient_dir = args.render, args.ambient_render
+        if args.render_views:
+            render_dir, ambient_dir = render_pair(args.work, args.render_views, args.spp, args.seed)
+        hdrs, metas = load_hdrs(render_dir, args.views)
+        lamp0 = float(metas[0].get("params", {}).get("lamp_radiance", scene_lamp_radiance(scene)))
+        ambients = load_hdrs(ambient_dir, args.views)[0] if ambient_dir else None
+        if ambients is not None and len(ambients) != len(hdrs):
+            sys.exit("calibrate: the two renders have different numbers of views")
+        focal = [m["intrinsics"]["fx"] * h.shape[1] / m["intrinsics"]["width"] for m, h in zip(metas, hdrs)]
+        source = {"render": str(render_dir), "ambient_render": str(ambient_dir) if ambient_dir else None,
+                  "scene_hash": metas[0].get("scene_hash"), "spp": metas[0].get("spp"),
+                  "views": len(hdrs), "scene_lamp_radiance": lamp0}
+    if len(hdrs) < 20:
+        print(f"calibrate: warning: {len(hdrs)} views; the issue asks for at least 20")
+
+    d = preset("d435")
+    start = {"radiometric_constant": d.pixel.radiometric_constant,
+             "glare_fraction": min(max(d.optics.glare_fraction, 0.02), ETA_MAX * 0.9),
+             "gamma_reference": d.isp.gamma_reference, "lamp_radiance": lamp0,
+             "glare_tint": tuple(d.optics.glare_tint)}
+    best = None
+    for beta in ([args.beta] if args.beta else BETAS):
+        print(f"glare exponent {beta}:")
+        views = split_views(hdrs, ambients, lamp0, focal, beta)
+        values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
+                                args.fit_gamma, start, args.max_evals)
+        values["glare_exponent"] = beta
+        if best is None or loss < best[2]:
+            best = (values, sim, loss, views)
+        start = dict(values)
+    values, sim, loss, views = best
+    if not args.no_tint:
+        print(f"glare colour (glare exponent {values['glare_exponent']}):")
+        values = fit_tint(views, ref, values, args.max_evals // 2)
+        print("refit with the glare colour:")
+        beta = values["glare_exponent"]
+        values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
+                                args.fit_gamma, values, args.max_evals // 2)
+        values["glare_exponent"] = beta
+    rel = {n: sim[n] / ref[n] - 1 for n in list(STATS) + ["median_y", "std_y", "red_green", "blue_green"]}
+    ok = all(abs(rel[n]) <= 0.20 for n in STATS)
+    result = {"reference": ref, "readme": README_STATS, "simulated": sim, "relative_error": rel,
+              "within_20_percent": ok, "loss": loss, "fitted": values, "fixed": {
+                  "glare_core_px": d.optics.glare_core_px, "options": CameraParams.default().to_dict()},
+              "source": source, "seconds": round(time.perf_counter() - t0, 1),
+              "command": "python " + " ".join(sys.argv)}
+    from glowsim.io import write_json_atomic
+
+    write_json_atomic(args.out, result)
+    sim_imgs = simulate(views, values)
+    caption = (f"median over views: mean Y {sim['mean_y']:.1f} (real {ref['mean_y']:.1f}), clipped "
+               f"{sim['frac_clipped']:.3f} ({ref['frac_clipped']:.3f}), dark {sim['frac_dark']:.3f} "
+               f"({ref['frac_dark']:.3f})")
+    figure(real, sim_imgs, args.figure, caption)
+    print(json.dumps({"fitted": values, "relative_error": rel, "within_20_percent": ok}, indent=2))
+    if args.write_preset:
+        if args.synthetic:
+            sys.exit("calibrate: not writing a preset fitted to synthetic views")
+        write_preset(values)
+        print("wrote the calibrated constants into glowsim/sensor/presets.py")
+    if abs(values["lamp_radiance"] - lamp0) > 0.005 * lamp0:
+        print(f'set the scene\'s lamp: <default name="lamp_radiance" value="{values["lamp_radiance"]:.4g}"/>')
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""The calibration script's statistics and its hooks into the preset (the fit itself is a
+benchmark run, see docs/sensor-model.md)."""
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("calibrate", REPO / "benchmarks" / "calibration" / "calibrate.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_image_statistics():
+    cal = _load()
+    img = np.zeros((10, 10, 3), np.uint8)
+    img[:2] = 255                       # 20 % clipped
+    img[2:5] = (100, 100, 100)          # 30 % mid grey, the remaining 50 % black
+    s = cal.image_stats(img)
+    assert s["frac_clipped"] == pytest.approx(0.2) and s["frac_dark"] == pytest.approx(0.5)
+    assert s["mean_y"] == pytest.approx(0.2 * 255 + 0.3 * 100)
+    summary = cal.summarise([s, cal.image_stats(np.full((4, 4, 3), 30, np.uint8)), s])
+    assert summary["frac_dark"] == pytest.approx(0.5) and summary["images"] == 3
+
+
+def test_preset_block_is_what_the_script_rewrites():
+    text = (REPO / "glowsim" / "sensor" / "presets.py").read_text()
+    for name in ("D435_RADIOMETRIC_CONSTANT", "D435_GLARE_FRACTION", "D435_GLARE_EXPONENT",
+                 "D435_GAMMA_REFERENCE"):
+        assert len(re.findall(rf"^{name} = .*$", text, flags=re.M)) == 1, name
+
+
+def test_simulate_mixes_the_glare_components(tmp_path):
+    cal = _load()
+    from glowsim.sensor.synthetic import backlit_hdr
+
+    lit = [backlit_hdr(32, 48, seed=1)]
+    dark = [backlit_hdr(32, 48, seed=1, lamp_radiance=0.0)]
+    views = cal.split_views(lit, dark, 100.0, [None], beta=2.0)
+    c = {"radiometric_constant": 5e4, "glare_fraction": 0.2, "gamma_reference": 3.0, "lamp_radiance": 100.0}
+    a = cal.simulate(views, c)[0]
+    b = cal.simulate(views, dict(c, glare_fraction=0.0))[0]
+    assert a.shape == (32, 48, 3) and a.dtype == np.uint8
+    assert cal.image_stats(a)["frac_dark"] < cal.image_stats(b)["frac_dark"]   # glare lifts shadows
+    cal.figure([a, b], [b, a], tmp_path / "f.png", "caption")
+    assert (tmp_path / "f.png").stat().st_size > 0
+
+
+def test_the_script_runs_end_to_end_on_a_stand_in(tmp_path, monkeypatch):
+    cal = _load()
+    if not cal.REFERENCE.exists():
+        pytest.skip("the reference captures (../shared/reference) are not on this machine")
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--max-evals", "4", "--beta", "2.0",
+                                     "--out", str(tmp_path / "r.json"), "--figure", str(tmp_path / "f.png")])
+    cal.main()
+    import json
+
+    result = json.loads((tmp_path / "r.json").read_text())
+    assert set(result["fitted"]) >= {"radiometric_constant", "glare_fraction", "glare_tint", "glare_exponent"}
+    assert result["reference"]["images"] == 84 and (tmp_path / "f.png").exists()
