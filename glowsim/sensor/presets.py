@@ -17,11 +17,11 @@ from glowsim.sensor.optics import OpticsConfig
 from glowsim.sensor.pixel import PixelConfig
 
 # ---- calibrated constants (benchmarks/calibration/calibrate.py --write-preset rewrites this block)
-D435_RADIOMETRIC_CONSTANT = 2399.0
-D435_GLARE_FRACTION = 0.265
-D435_GLARE_EXPONENT = 2.0
-D435_GAMMA_REFERENCE = 3.0
-D435_GLARE_TINT = (1.0, 1.0, 1.0)
+D435_RADIOMETRIC_CONSTANT = 1971.63
+D435_GLARE_FRACTION = 0.261567
+D435_GLARE_EXPONENT = 2
+D435_GAMMA_REFERENCE = 3
+D435_GLARE_TINT = (3.056, 1, 0.8529)
 # ---- end of calibrated constants
 
 
