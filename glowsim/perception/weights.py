@@ -10,7 +10,6 @@ nothing is ever unpickled from an unverified file.
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ import torch
 from glowsim.errors import UserError
 from glowsim.io import atomic_path, write_json_atomic
 from glowsim.paths import MODELS_DIR
+from glowsim.io import sha256_file  # noqa: F401  (re-exported)
 
 FORMAT = "glowsim-weights/1"
 MANIFEST = "manifest.json"
@@ -32,12 +32,6 @@ REGENERATE = {
 }
 
 
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def default_path(kind: str) -> Path:

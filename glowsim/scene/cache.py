@@ -17,6 +17,7 @@ from typing import Any
 
 from glowsim.errors import warn
 from glowsim.paths import cache_dir
+from glowsim.io import sha256_file  # noqa: F401  (re-exported)
 
 CACHE_FORMAT = 1
 ENTRY_FILES = ("hdr.exr", "instances.png", "view.json")
@@ -27,12 +28,6 @@ def render_key(fields: dict[str, Any]) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 class RenderCache:
