@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 from typing import Sequence
 
+from glowsim.io import ensure_writable_dir
 from glowsim.sensor.camera import Camera
 from glowsim.sensor.errors import SensorInputError
 from glowsim.sensor.hdrio import read_exr, write_image
@@ -21,6 +22,7 @@ def capture_command(hdr_path: Path, settings: Sequence[str], out: Path, auto: bo
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise SensorInputError(f"--out {out}: captures are written as PNG", "name the file *.png")
+    ensure_writable_dir(out.parent)
     changes = dict(parse_setting(s) for s in settings)
     if auto:
         changes.update(auto_exposure=True, auto_white_balance=True)

@@ -101,9 +101,10 @@ def optics_forward(radiance: torch.Tensor, cfg: OpticsConfig,
     return out * v.to(radiance.device)
 
 
-def glare_energy_within(radius_px: float, cfg: OpticsConfig, h: int = 480, w: int = 640) -> float:
-    """Share of a point's (green) light that lands within `radius_px` of it (for the docs)."""
-    k = psf_kernel(h, w, cfg)[1]
+def glare_energy_within(radius_px: float, cfg: OpticsConfig, h: int = 480, w: int = 640,
+                        channel: int = 1) -> float:
+    """Share of a point's light (raw channel 0 R, 1 G, 2 B) landing within `radius_px` of it."""
+    k = psf_kernel(h, w, cfg)[channel]
     return float(k[_wrapped_r2(h, w, torch.float64) <= radius_px**2].sum())
 
 

@@ -31,6 +31,9 @@ def test_optics_psf_and_vignetting():
     assert gradcheck(lambda x: optics.optics_forward(x, cfg), (rand(3, 6, 8, lo=0.1),))
     k = optics.psf_kernel(6, 8, cfg)
     assert torch.allclose(k.sum((1, 2)), torch.ones(3, dtype=DT))
+    near = [optics.glare_energy_within(r, cfg, 24, 32) for r in (0, 2, 8, 100)]
+    assert near == sorted(near) and near[-1] == pytest.approx(1.0)
+    assert optics.glare_energy_within(2, cfg, 24, 32, channel=0) < near[1]    # red glares more
 
 
 def test_pixel_stage_without_rounding():
