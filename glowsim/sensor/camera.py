@@ -18,7 +18,6 @@ from typing import Callable, Sequence
 
 import numpy as np
 import torch
-
 import torch.nn.functional as F
 
 from glowsim.sensor import auto as auto_mod
@@ -159,7 +158,6 @@ class Camera:
         """The options the auto modes switched on in `params` converge to (see glowsim.sensor.auto)."""
         view = self._view(prepared)
         cfg = self.config
-
         eps, m = tone_epsilon(cfg.isp), pipeline.OUTPUT_MARGIN
 
         def frame(p: CameraParams, s: int) -> tuple[torch.Tensor, torch.Tensor]:
