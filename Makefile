@@ -14,7 +14,7 @@ test: setup
 	$(PYTHON) -m pytest -q
 
 bench: setup
-	glowsim render scenes/tabletop_backlit.xml --views 4 --out out/render
+	$(PYTHON) -m glowsim bench --strategy nf_grad --out out/bench
 
 assets: setup
-	glowsim assets build
+	$(PYTHON) -m glowsim assets build
