@@ -127,14 +127,19 @@ def data() -> None:
 @click.option("--val-fraction", type=float, default=0.1, show_default=True, help="fraction of scenes held out")
 @click.option("--jobs", type=int, default=1, show_default=True, help="worker processes (one thread each)")
 @click.option("--family-variant", default="train", show_default=True,
-              help="scene family: train (normally lit) or dim (dim rooms)")
+              help="scene family: train (normally lit), dim (dim rooms) or lamp (a bright lamp "
+                   "among the clutter, dark to normal rooms)")
+@click.option("--metering", default=None,
+              help="exposure of the captures: frame (the camera's auto-exposure) or objects "
+                   "(exposed for the objects' pixels); default objects for --family-variant lamp, "
+                   "else frame")
 def data_make(out: Path, images: int, seed: int, views_per_scene: int, spp: int, resolution: str,
-              val_fraction: float, jobs: int, family_variant: str) -> None:
+              val_fraction: float, jobs: int, family_variant: str, metering: str | None) -> None:
     """Render and capture family scenes: 8-bit PNGs and COCO train/val annotations in OUT."""
     from glowsim.perception.commands import data_make_command
 
     data_make_command(out, images, seed, views_per_scene, spp, resolution, val_fraction, jobs,
-                      family_variant)
+                      family_variant, metering)
 
 
 # ---------------------------------------------------------------------------- train (perception)

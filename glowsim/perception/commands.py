@@ -23,12 +23,12 @@ def _parse_resolution(text: str) -> tuple[int, int]:
 
 def data_make_command(out: Path, images: int, seed: int, views_per_scene: int, spp: int,
                       resolution: str, val_fraction: float, jobs: int = 1,
-                      family_variant: str = "train") -> None:
+                      family_variant: str = "train", metering: str | None = None) -> None:
     from glowsim.perception.data import make_dataset
 
     info = make_dataset(out, images, seed, views_per_scene=views_per_scene, spp=spp,
                         resolution=_parse_resolution(resolution), val_fraction=val_fraction,
-                        jobs=jobs, family_variant=family_variant)
+                        jobs=jobs, family_variant=family_variant, metering=metering)
     c = info["counts"]
     click.echo(f"wrote {c['train']['images']} training and {c['val']['images']} validation images "
                f"({c['train']['annotations'] + c['val']['annotations']} boxes) to {out} "

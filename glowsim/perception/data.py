@@ -55,6 +55,21 @@ PERTURBATIONS: tuple[tuple[str, str, float], ...] = (
 )
 
 
+#: How a capture's exposure is chosen. "frame": the camera's own auto-exposure converged on the
+#: whole frame. "objects": a person exposing for the objects, as one does with a lamp in view (the
+#: frame's auto-exposure is fooled by the lamp and leaves the objects black): from the converged
+#: options, backlight compensation on or off at random, the exposure (then the gain, once the
+#: exposure is at its limit) is stepped in EV until the median luma of the objects' pixels is
+#: nearest OBJECT_TARGET_LUMA (a code drawn in OBJECT_TARGET_RANGE per view). The perturbation
+#: follows either way.
+METERING: tuple[str, ...] = ("frame", "objects")
+#: Per-view target of object metering: the median object luma (0-255) is brought near a code in
+#: this range (log-uniform), a spread of well and less well exposed frames.
+OBJECT_TARGET_RANGE = (70.0, 160.0)
+#: The EV steps object metering tries, relative to the converged exposure (2^k).
+OBJECT_EV_STEPS: tuple[float, ...] = tuple(k / 2 for k in range(-4, 15))
+
+
 @dataclass(frozen=True)
 class DataConfig:
     images: int
@@ -67,6 +82,7 @@ class DataConfig:
     camera: str = "d435"
     family_variant: str = "train"
     max_depth: int = 6
+    metering: str = "frame"
 
     def validate(self) -> None:
         if self.images < 2:
@@ -77,12 +93,17 @@ class DataConfig:
             raise UserError(f"--val-fraction must be in (0, 1), got {self.val_fraction}")
         rw, rh = self.render_resolution
         w, h = self.resolution
+        if self.metering not in METERING:
+            raise UserError(f"unknown --metering {self.metering!r}", f"choose one of {', '.join(METERING)}")
         if rw % w or rh % h or rw // w != rh // h:
             raise UserError(f"render resolution {rw}x{rh} must be an integer multiple of the "
                             f"output resolution {w}x{h}", "use e.g. --resolution 320x240")
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        if d["metering"] == "frame":   # the default is left out: data sets made before it match
+            del d["metering"]
+        return d
 
     @property
     def scenes(self) -> int:
@@ -126,24 +147,74 @@ class Capturer:
         self.defaults = CameraParams.default()
         self.start = self.defaults.replace(auto_exposure=True, auto_white_balance=True)
         self.k = cfg.render_resolution[0] // cfg.resolution[0]
+        self.metering = cfg.metering
 
-    def _options(self, prep: Any, seed: int, mode: str | float) -> tuple[Any, Any]:
+    def meter_objects(self, prep: Any, converged: Any, objects: np.ndarray, seed: int) -> Any:
+        """`converged` re-exposed for the pixels `objects` (bool H×W at the capture size): see
+        METERING. Returns the options (auto modes off)."""
+        from glowsim.sensor.params import option
+
+        rng = generator(derive_seed(seed, "meter"))
+        lo, hi = OBJECT_TARGET_RANGE
+        target = math.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * rng.random())
+        base = converged.replace(auto_exposure=False, auto_white_balance=False,
+                                 backlight_compensation=int(rng.random() < 0.5))
+        e_max, g_max = option("exposure").hi, option("gain").hi
+        per_code = self.cam.config.pixel.gain_per_code
+        mask = torch.from_numpy(np.ascontiguousarray(objects))
+        frame_seed = derive_seed(seed, "meter", "frame")
+        cache: dict[int, tuple[float, Any]] = {}
+
+        def median_at(k: int) -> float:   # the objects' median luma at step k (captured once)
+            if k not in cache:
+                e = base.exposure * 2.0 ** OBJECT_EV_STEPS[k]
+                g = base.gain
+                if e > e_max:   # exposure at its limit: the rest of the step in analog gain
+                    a = (1 + g * per_code) * e / e_max
+                    e, g = e_max, min(g_max, (a - 1) / per_code)
+                p = base.replace(exposure=e, gain=g)
+                cap = self.cam.capture(prep, p, frame_seed)
+                img = cap.images[0].float()
+                luma = 0.299 * img[0] + 0.587 * img[1] + 0.114 * img[2]
+                eff = cap.effective[0] if getattr(cap, "effective", None) else p
+                cache[k] = (max(float(luma[mask].median()), 0.5), eff)
+            return cache[k][0]
+
+        # the median rises with the exposure: bisect for the first step at or above the target,
+        # then take whichever of it and the step below is nearer (in log) to the target
+        lo_k, hi_k = 0, len(OBJECT_EV_STEPS) - 1
+        while lo_k < hi_k:
+            mid = (lo_k + hi_k) // 2
+            if median_at(mid) >= target:
+                hi_k = mid
+            else:
+                lo_k = mid + 1
+        near = [k for k in (lo_k - 1, lo_k) if k >= 0]
+        best = min(near, key=lambda k: abs(math.log(median_at(k) / target)))
+        return cache[best][1]
+
+    def _options(self, prep: Any, seed: int, mode: str | float,
+                 objects: np.ndarray | None = None) -> tuple[Any, Any]:
         if mode == "default":
             return self.defaults, self.defaults
         converged = self.cam.auto_converge(prep, self.start, derive_seed(seed, "ae"))
         if mode == "perturbed":
-            return converged, perturb(converged, generator(derive_seed(seed, "perturb")))
+            chosen = converged
+            if self.metering == "objects" and objects is not None and int(objects.sum()) >= 64:
+                chosen = self.meter_objects(prep, converged, objects, seed)
+            return converged, perturb(chosen, generator(derive_seed(seed, "perturb")))
         if isinstance(mode, (int, float)) and not isinstance(mode, bool) and mode > 0:
             return converged, converged.replace(exposure=converged.exposure * float(mode),
                                                 auto_exposure=False, auto_white_balance=False)
         raise ValueError(f"capture mode must be 'perturbed', 'default' or a positive exposure "
                          f"factor, got {mode!r}")
 
-    def __call__(self, hdr: np.ndarray, seed: int, mode: str | float = "perturbed"
-                 ) -> tuple[np.ndarray, dict[str, Any]]:
-        """uint8 H×W×3 at the working size, and the options (converged and used)."""
+    def __call__(self, hdr: np.ndarray, seed: int, mode: str | float = "perturbed",
+                 objects: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """uint8 H×W×3 at the working size, and the options (converged and used). `objects`
+        (bool H×W, the objects' pixels) is what object metering meters on."""
         prep = self.cam.prepare(hdr)
-        converged, params = self._options(prep, seed, mode)
+        converged, params = self._options(prep, seed, mode, objects)
         cap = self.cam.capture(prep, params, derive_seed(seed, "capture"))
         img = cap.images[0:1].float()
         if self.k > 1:
@@ -184,7 +255,8 @@ def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: Capt
         s = 1.0 / capturer.k
         records = []
         for v in views:
-            arr, cam = capturer(v.hdr, derive_seed(cfg.seed, "data", "capture", i, v.index))
+            arr, cam = capturer(v.hdr, derive_seed(cfg.seed, "data", "capture", i, v.index),
+                                objects=v.instances > 0)
             name = f"images/s{i:05d}_v{v.index:02d}.png"
             digest = write_png(out / name, arr)
             anns = [a for a in (_scale_ann(a, s, cat_ids, v.categories) for a in v.annotations) if a]
@@ -258,14 +330,15 @@ def _run_parallel(out: Path, cfg: DataConfig, val: set[int], todo: list[int], jo
 
 def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8, spp: int = 16,
                  resolution: tuple[int, int] = (320, 240), val_fraction: float = 0.1,
-                 progress: bool = True, jobs: int = 1, family_variant: str = "train"
-                 ) -> dict[str, Any]:
+                 progress: bool = True, jobs: int = 1, family_variant: str = "train",
+                 metering: str | None = None) -> dict[str, Any]:
     """Render and capture the in-distribution data set into `out`; returns dataset.json's content.
 
     `jobs` > 1 makes scenes in that many worker processes (one thread each): rendering a family
     member at low spp and the sensor's per-image work each keep about one core busy, so two
     workers on two cores nearly double the throughput. The result is identical for any `jobs`
-    (every seed derives from the scene index, not from the order of work)."""
+    (every seed derives from the scene index, not from the order of work). `metering` (METERING)
+    defaults to "objects" for the "lamp" family variant and "frame" otherwise."""
     if jobs < 1:
         raise UserError(f"--jobs must be at least 1, got {jobs}")
     from glowsim.scene.family import VARIANTS
@@ -276,7 +349,8 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
     cfg = DataConfig(images=images, seed=seed, views_per_scene=views_per_scene, spp=spp,
                      resolution=tuple(resolution), val_fraction=val_fraction,
                      render_resolution=(2 * resolution[0], 2 * resolution[1]),
-                     family_variant=family_variant)
+                     family_variant=family_variant,
+                     metering=metering or ("objects" if family_variant == "lamp" else "frame"))
     cfg.validate()
     out = ensure_writable_dir(Path(out))
     cfg_path = out / "config.json"
@@ -306,6 +380,7 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
             "command": (f"glowsim data make --out {out} --images {images} --seed {seed} "
                         f"--views-per-scene {views_per_scene} --spp {spp} "
                         f"--resolution {resolution[0]}x{resolution[1]} --val-fraction {val_fraction}"
-                        + (f" --family-variant {family_variant}" if family_variant != "train" else "")),
+                        + (f" --family-variant {family_variant}" if family_variant != "train" else "")
+                        + (f" --metering {metering}" if metering else "")),
             "perturbations": [list(p) for p in PERTURBATIONS], "seconds": round(time.time() - t0, 1)}
     return write_index(out, records, info)

@@ -17,6 +17,13 @@ from ``assets/meshes/<name>.ply``.
   the camera's auto-exposure ends at its limits and the frames are dark and noisy, as the dimmer
   photos of a data set like COCO are. (The benchmark's dark room is ~0.06 plus the lamp's spill.)
 
+``variant="lamp"``: the training family with a bright tube lamp lying among the clutter (the
+  benchmark's ``meshes/lamp_tube.ply``, radiance drawn from ``LAMP_RADIANCE``, a colour temperature
+  of its own) in rooms from dark to normally lit (``LAMP_ROOM_IRRADIANCE``): the lamp is in most
+  views, so the camera's veiling glare, a blown-out source and light from below and the side are
+  in the data, as night-time photos of lamps are in COCO. (Data made from it are captured
+  object-metered: ``glowsim data make --family-variant lamp``, `glowsim.perception.data`.)
+
 ``variant="ood"`` (for out-of-distribution experiments): the same objects under conditions the
 training family never shows: saturated coloured lights (one or two, sometimes low and grazing),
 unusual tables (checkerboard, glossy black, brushed metal, saturated colours), coloured walls
@@ -38,9 +45,9 @@ from glowsim.io import write_bytes_atomic
 from glowsim.paths import MESHES_DIR
 from glowsim.scene.classes import DEFAULT_CLASSES
 
-VARIANTS: tuple[str, ...] = ("train", "ood", "dim")
+VARIANTS: tuple[str, ...] = ("train", "ood", "dim", "lamp")
 DISTRACTORS: tuple[str, ...] = ("plate", "wooden_block", "marker_card")
-_VARIANT_KEY = {"train": 0, "ood": 1, "dim": 2}
+_VARIANT_KEY = {"train": 0, "ood": 1, "dim": 2, "lamp": 3}
 
 # Where the clutter may go: within a disc around the origin that a wrist camera 35-60 cm away
 # sees, and away from the table edge.
@@ -484,14 +491,38 @@ def _table_bsdf(rng: np.random.Generator, ood: bool, half: tuple[float, float]) 
 ROOM_IRRADIANCE = (40.0, 160.0)
 #: The ``dim`` variant's range: auto-exposure pinned at its limits, high gain, visible shot noise.
 DIM_IRRADIANCE = (0.5, 12.0)
+#: The ``lamp`` variant's room light: from a dark room (the benchmark's is ~0.06) to a normal one.
+LAMP_ROOM_IRRADIANCE = (0.05, 100.0)
+#: The ``lamp`` variant's tube lamp surface radiance (the benchmark's lamp: 100).
+LAMP_RADIANCE = (25.0, 400.0)
 
 
-def _lights(rng: np.random.Generator, ood: bool, dim: bool = False) -> tuple[str, list[tuple[str, str]]]:
+def _lamp(rng: np.random.Generator, p: "Placement") -> tuple[str, tuple[str, str]]:
+    """The tube lamp at placement ``p``: its xml and its ``<default>`` (``lamp_radiance``)."""
+    u = rng.random
+    radiance = math.exp(math.log(LAMP_RADIANCE[0])
+                        + (math.log(LAMP_RADIANCE[1]) - math.log(LAMP_RADIANCE[0])) * u())
+    color = np.array(_kelvin_tint(2700 + 3800 * u()))
+    xml = (f'<shape type="ply" id="lamp">\n'
+           f'    <string name="filename" value="meshes/{p.mesh}.ply"/>\n'
+           f'    <transform name="to_world">\n'
+           f'        <scale value="{_f(p.scale)}"/>\n'
+           f'        <rotate z="1" angle="{_f(p.yaw_deg, 2)}"/>\n'
+           f'        <translate x="{_f(p.x)}" y="{_f(p.y)}" z="0"/>\n'
+           f'    </transform>\n'
+           f'    <bsdf type="diffuse">\n        <rgb name="reflectance" value="0.8"/>\n    </bsdf>\n'
+           f'    <emitter type="area">\n        <rgb name="radiance" value="$lamp_radiance"/>\n'
+           f'    </emitter>\n</shape>')
+    return xml, ("lamp_radiance", _rgb(color * radiance))
+
+
+def _lights(rng: np.random.Generator, ood: bool, dim: bool = False,
+            irradiance: tuple[float, float] | None = None) -> tuple[str, list[tuple[str, str]]]:
     """Ceiling light(s) and ambient: the xml and the ``<default>`` parameters it uses
     (``ceiling_radiance`` and, for a second OOD light, ``ceiling_radiance_2``, as "r, g, b";
     ``ambient``, a grey radiance)."""
     u = rng.random
-    lo, hi = DIM_IRRADIANCE if dim else ROOM_IRRADIANCE
+    lo, hi = irradiance or (DIM_IRRADIANCE if dim else ROOM_IRRADIANCE)
     target_e = math.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * u())  # irradiance at origin
     n_lights = 1 if not ood else 1 + int(u() < 0.5)
     xml = []
@@ -590,15 +621,23 @@ def _build_cached(seed: int, variant: str, classes: tuple[str, ...], _token: tup
         kind = DISTRACTORS[int(rng.integers(len(DISTRACTORS)))]
         dcount[kind] = dcount.get(kind, 0) + 1
         items.append((f"distractor_{kind}_{dcount[kind]}", kind, None))
+    if variant == "lamp":   # placed with the clutter, so it lies among (and lights) the objects
+        items.append(("lamp", "lamp_tube", None))
 
     table_half = (0.5 + 0.3 * rng.random(), 0.35 + 0.15 * rng.random())
     style, placed = _layout(rng, items, table_half, ood)
     table = _table_bsdf(rng, ood, table_half)
-    lights, defaults = _lights(rng, ood, dim=variant == "dim")
+    lights, defaults = _lights(rng, ood, dim=variant == "dim",
+                               irradiance=LAMP_ROOM_IRRADIANCE if variant == "lamp" else None)
     walls = _walls(rng) if ood else ""
 
     shapes = []
     for p in placed:
+        if p.shape_id == "lamp":
+            xml, default = _lamp(rng, p)
+            shapes.append(xml)
+            defaults.append(default)
+            continue
         bsdf = _object_bsdf(p.category, rng, ood) if p.category else _distractor_bsdf(p.mesh, rng)
         shapes.append(
             f'<shape type="ply" id="{p.shape_id}">\n'
@@ -612,7 +651,7 @@ def _build_cached(seed: int, variant: str, classes: tuple[str, ...], _token: tup
     member = FamilyMember(
         seed=int(seed), variant=variant,
         shape_ids=tuple(p.shape_id for p in placed if p.category),
-        distractors=tuple(p.shape_id for p in placed if not p.category),
+        distractors=tuple(p.shape_id for p in placed if not p.category and p.shape_id != "lamp"),
         layout=style)
     body = "\n\n".join(
         [f'<emitter type="constant" id="ambient_light">\n'

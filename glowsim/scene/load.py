@@ -99,7 +99,8 @@ def _fov_from_sensor(root: ET.Element) -> float | None:
     return None
 
 
-FAMILY_PREFIXES = {"family": "train", "family-ood": "ood", "family-dim": "dim"}
+FAMILY_PREFIXES = {"family": "train", "family-ood": "ood", "family-dim": "dim",
+                   "family-lamp": "lamp"}
 
 
 def resolve_scene_arg(scene: Path | str) -> Path:

@@ -21,6 +21,7 @@ class _View:
     meta: dict
     annotations: list
     categories: tuple
+    instances: np.ndarray = None
 
 
 class _Fakes:
@@ -44,9 +45,11 @@ class _Fakes:
         for i in range(n):
             ann = {"category_id": 4, "bbox": [100, 60, 80, 40], "area": 2500, "iscrowd": 0,
                    "ignore": 0, "visible_fraction": 1.0, "instance_id": 1, "shape_id": "cup"}
+            inst = np.zeros((h, w), np.uint16)
+            inst[h // 4:h // 2, w // 4:w // 2] = 1
             out.append(_View(i, rng.uniform(0, 1, (h, w, 3)).astype(np.float32),
                              {"pose": {"radius": 0.4, "elevation_deg": 60.0, "azimuth_deg": 0.0}},
-                             [ann], DEFAULT_CLASSES))
+                             [ann], DEFAULT_CLASSES, inst))
         return out
 
 
@@ -54,7 +57,7 @@ class _FakeCapturer:
     def __init__(self, cfg):
         self.k = cfg.render_resolution[0] // cfg.resolution[0]
 
-    def __call__(self, hdr, seed):
+    def __call__(self, hdr, seed, objects=None):
         small = hdr.reshape(hdr.shape[0] // self.k, self.k, hdr.shape[1] // self.k, self.k, 3).mean((1, 3))
         noise = np.random.default_rng(seed % 2**32).normal(0, 0.01, small.shape)
         return (np.clip(small + noise, 0, 1) * 255).astype(np.uint8), {"params": {"exposure": 166}}
@@ -122,6 +125,49 @@ def test_bad_settings():
         D.DataConfig(images=1, seed=0).validate()
     with pytest.raises(UserError, match="integer multiple"):
         D.DataConfig(images=4, seed=0, resolution=(300, 240)).validate()
+
+
+def test_metering_setting():
+    assert "metering" not in D.DataConfig(images=4, seed=0).to_dict()   # old data sets still match
+    assert D.DataConfig(images=4, seed=0, metering="objects").to_dict()["metering"] == "objects"
+    with pytest.raises(UserError, match="--metering"):
+        D.DataConfig(images=4, seed=0, metering="spot").validate()
+
+
+def test_lamp_variant_defaults_to_object_metering(fakes, tmp_path):
+    info = _make(tmp_path / "lamp", family_variant="lamp")
+    assert info["config"]["metering"] == "objects" and info["config"]["family_variant"] == "lamp"
+    info = _make(tmp_path / "train")
+    assert "metering" not in info["config"]
+
+
+def test_object_metering_exposes_for_the_objects():
+    """A dark table with objects in one corner and a lamp-bright stripe: the frame's auto-exposure
+    is pulled down by the stripe and leaves the objects dark; object metering brings their median
+    luma near its target range."""
+    pytest.importorskip("glowsim.sensor.camera")
+    import torch
+
+    hdr = np.full((480, 640, 3), 0.01, np.float32)
+    hdr[:, 200:440] = 100.0                                    # the lamp
+    objects = np.zeros((480, 640), bool)
+    objects[40:200, 40:200] = True
+    hdr[objects] = 0.004
+    medians = {}
+    for metering in D.METERING:
+        cap = D.Capturer(D.DataConfig(images=2, seed=0, metering=metering))
+        arr, cam = cap(hdr, 7, objects=objects)
+        prep = cap.cam.prepare(hdr)
+        from glowsim.sensor.params import CameraParams
+
+        full = cap.cam.capture(prep, CameraParams.from_dict(cam["params"]), 0).images[0].float()
+        luma = 0.299 * full[0] + 0.587 * full[1] + 0.114 * full[2]
+        medians[metering] = float(luma[torch.from_numpy(objects)].median())
+        assert cam["params"]["auto_exposure"] is False
+    lo, hi = D.OBJECT_TARGET_RANGE
+    assert medians["frame"] < 0.7 * lo                       # the lamp pulls the frame's AE down
+    assert lo / 1.6 < medians["objects"] < hi * 1.6        # the perturbation moves it ±0.3 EV
+    assert medians["objects"] > 1.8 * medians["frame"]
 
 
 def test_perturbation_is_modest_and_switches_auto_off():

@@ -18,7 +18,7 @@ from glowsim.scene import family as fam
 from glowsim.scene.classes import DEFAULT_CLASSES, parse_shape_id
 
 BENCH = SCENES_DIR / "tabletop_backlit.xml"
-VARIANTS = ("train", "ood", "dim")
+VARIANTS = ("train", "ood", "dim", "lamp")
 
 
 # ------------------------------------------------------------------------------------ helpers
@@ -153,7 +153,8 @@ def test_no_overlapping_footprints(variant):
             assert not fam.convex_overlap(a.hull, b.hull), (variant, seed, a.shape_id, b.shape_id)
 
 
-@pytest.mark.parametrize("variant,seed", [("train", 0), ("train", 1), ("ood", 0), ("ood", 2), ("dim", 0)])
+@pytest.mark.parametrize("variant,seed", [("train", 0), ("train", 1), ("ood", 0), ("ood", 2), ("dim", 0),
+                                          ("lamp", 0), ("lamp", 5)])
 def test_member_loads_in_mitsuba(tmp_path, variant, seed):
     path = fam.write_family_scene(seed, tmp_path / f"{variant}_{seed}.xml", variant)
     member = fam.family_member(seed, variant)
@@ -275,3 +276,32 @@ def test_dim_variant_is_the_training_family_in_dim_rooms():
     # no ood-only features: no walls, colour-temperature (not saturated) light
     assert "wall_1" not in fam.family_scene_xml(3, "dim")
     assert fam.family_scene_xml(3, "dim") == fam.family_scene_xml(3, "dim")
+
+
+def test_lamp_variant_puts_a_bright_lamp_among_the_clutter(tmp_path):
+    import re
+
+    lit, in_reach = [], 0
+    for seed in range(30):
+        xml = fam.family_scene_xml(seed, "lamp")
+        member = fam.family_member(seed, "lamp")
+        assert "lamp" not in member.distractors and "lamp" not in member.shape_ids
+        assert parse_shape_id("lamp").category is None          # scenery: never a ground-truth box
+        lamp = [p for p in fam.family_layout(seed, "lamp") if p.shape_id == "lamp"]
+        assert len(lamp) == 1 and lamp[0].mesh == "lamp_tube"
+        in_reach += math.hypot(lamp[0].x, lamp[0].y) < 0.3    # where the views look
+        rgb = [float(v) for v in re.search(r'name="lamp_radiance" value="([^"]+)"', xml).group(1).split(",")]
+        lit.append(0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2])
+        amb = float(re.search(r'name="ambient" value="([0-9.e+-]+)"', xml).group(1))
+        assert amb <= fam.LAMP_ROOM_IRRADIANCE[1] * 0.15 / np.pi + 1e-6
+    lo, hi = fam.LAMP_RADIANCE
+    assert lo * 0.9 < min(lit) and max(lit) < hi * 1.1 and max(lit) / min(lit) > 3
+    assert in_reach >= 25
+    # the objects and their order are not those of the train member with the same seed: the variant
+    # draws from its own stream, and the train family is unchanged by it
+    assert fam.family_scene_xml(4, "train") != fam.family_scene_xml(4, "lamp")
+    assert 'id="lamp"' not in fam.family_scene_xml(4, "train")
+    # the lamp is an emitter when loaded
+    loaded = _load(fam.write_family_scene(2, tmp_path / "lamp_2.xml", "lamp"))
+    emitters = {s.id() for s in loaded.scene.shapes() if s.is_emitter()}
+    assert "lamp" in emitters
