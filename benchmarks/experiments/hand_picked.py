@@ -9,8 +9,9 @@ defaults, auto modes off). Without `--set`, the settings of HAND_PICKED are trie
 first guesses for a dark room with a lamp in view (longer exposure, more gain, backlight
 compensation). Every view is captured once per setting with the same noise seeds; detections at
 the protocol's confidence threshold are matched to the ground truth (IoU >= 0.5, same class,
-greedy, `glowsim.bench.scoring`). Prints correct detections and recall per setting and writes
-JSON (`--out`).
+greedy, `glowsim.bench.scoring`). Prints correct detections and recall per setting, also over the
+unoccluded objects alone (visible fraction >= UNOCCLUDED: at most a tenth hidden by other shapes),
+and writes JSON (`--out`).
 """
 from __future__ import annotations
 
@@ -29,10 +30,15 @@ HAND_PICKED: dict[str, dict[str, int]] = {
     "exp×4": {"exposure": 664},
     "exp×4, backlight": {"exposure": 664, "backlight_compensation": 1},
     "exp×8, backlight": {"exposure": 1328, "backlight_compensation": 1},
+    "exp×16, backlight": {"exposure": 2656, "backlight_compensation": 1},
     "exp×4, gain 96, backlight": {"exposure": 664, "gain": 96, "backlight_compensation": 1},
     "exp×8, gain 96, backlight, contrast 40": {"exposure": 1328, "gain": 96,
                                                "backlight_compensation": 1, "contrast": 40},
 }
+
+
+#: An object counts as unoccluded when at least this fraction of its in-frame pixels is visible.
+UNOCCLUDED = 0.9
 
 
 def parse_set(text: str) -> tuple[str, dict[str, float]]:
@@ -84,39 +90,47 @@ def main() -> None:
     conf, iou = protocol.scoring.confidence, protocol.scoring.iou
     base = CameraParams.default()
     params = {n: base.replace(**o) for n, o in settings.items()}
-    tally = {n: {"correct": 0, "false": 0, "per_class": {c: 0 for c in categories}} for n in settings}
-    n_objects = 0
+    tally = {n: {"correct": 0, "false": 0, "correct_unoccluded": 0,
+                 "per_class": {c: 0 for c in categories}} for n in settings}
+    n_objects = n_unoccluded = 0
     t0 = time.time()
     for v in views:
         (rv,) = load_render(render_dir, views=[v])
         fx = (rv.meta.get("intrinsics") or {}).get("fx")
         prep = cam.prepare(rv.hdr, focal_px=fx) if fx else cam.prepare(rv.hdr)
-        gt = ground_truth_of([a for a in coco["annotations"] if int(a["image_id"]) == v], categories)
+        anns = [a for a in coco["annotations"] if int(a["image_id"]) == v]
+        gt = ground_truth_of(anns, categories)     # in the order of anns
+        unocc = np.array([a.get("visible_fraction", 1.0) >= UNOCCLUDED for a in anns], bool) & ~gt.ignore
         n_objects += int(np.sum(~gt.ignore))
+        n_unoccluded += int(unocc.sum())
         names = list(params)
         seed = derive_seed(protocol.root_seed, "hand_picked", v)
         cap = cam.capture(prep, [params[n] for n in names], [seed] * len(names))
         with torch.inference_mode():
             dets = det.detect(cap.images)
         for n, d in zip(names, dets):
-            d = DetectionSet.make(d.boxes.numpy(), [det.classes[int(k)] for k in d.labels],
-                                  d.scores.numpy())     # class indices -> names, as the runner
+            d = DetectionSet.named(d, det.classes)      # class indices -> names, as the runner
             m = match_detections(d, gt, iou_threshold=iou, confidence=conf)
             t = tally[n]
             t["correct"] += m.tp
             t["false"] += m.fp
+            t["correct_unoccluded"] += int(unocc[m.gt_index[m.correct]].sum())
             for gi in m.gt_index[m.correct]:
                 t["per_class"][gt.labels[gi]] += 1
     print(f"{len(views)} views of `{protocol.name}`, {n_objects} objects (not ignored), "
-          f"confidence >= {conf}, IoU >= {iou}; {time.time() - t0:.0f} s\n")
-    print("| setting | options | correct | recall | false |")
-    print("|---|---|---|---|---|")
+          f"{n_unoccluded} of them unoccluded; confidence >= {conf}, IoU >= {iou}; "
+          f"{time.time() - t0:.0f} s\n")
+    print("| setting | options | correct | recall | recall, unoccluded | false |")
+    print("|---|---|---|---|---|---|")
     for n, t in tally.items():
         t["recall"] = t["correct"] / max(n_objects, 1)
+        t["recall_unoccluded"] = t["correct_unoccluded"] / max(n_unoccluded, 1)
         t["options"] = settings[n]
         opts = ", ".join(f"{k} {int(v)}" for k, v in settings[n].items()) or "device defaults"
-        print(f"| {n} | {opts} | {t['correct']} | {t['recall']:.3f} | {t['false']} |")
+        print(f"| {n} | {opts} | {t['correct']} | {t['recall']:.3f} | {t['recall_unoccluded']:.3f} "
+              f"| {t['false']} |")
     write_json_atomic(args.out, {"protocol": protocol.name, "views": views, "objects": n_objects,
+                                 "unoccluded_objects": n_unoccluded, "unoccluded_min_fraction": UNOCCLUDED,
                                  "confidence": conf, "iou": iou, "settings": tally})
 
 

@@ -72,8 +72,7 @@ def main() -> None:
             gains.append(cap.effective[0].gain)
             with torch.inference_mode():
                 d = det.detect(cap.images)[0]
-            d = DetectionSet.make(d.boxes.numpy(), [det.classes[int(c)] for c in d.labels],
-                                  d.scores.numpy())
+            d = DetectionSet.named(d, det.classes)      # class indices -> names, as the runner
             gt = ground_truth_of([a for a in coco["annotations"] if int(a["image_id"]) == rv.index], cats)
             m = match_detections(d, gt, iou_threshold=iou, confidence=conf)
             tp, fp, n = tp + m.tp, fp + m.fp, n + int(np.sum(~gt.ignore))

@@ -351,12 +351,9 @@ class Worker:
 def _detections_json(dets, classes: Sequence[str]) -> list[dict[str, Any]]:
     from glowsim.bench.scoring import DetectionSet
 
-    d = DetectionSet.coerce(dets)
-    out = []
-    for box, label, score in zip(d.boxes, d.labels, d.scores):
-        name = classes[int(label)] if not isinstance(label, str) else label
-        out.append({"label": name, "score": float(score), "box": [float(v) for v in box]})
-    return out
+    d = DetectionSet.named(dets, classes)
+    return [{"label": name, "score": float(score), "box": [float(v) for v in box]}
+            for box, name, score in zip(d.boxes, d.labels, d.scores)]
 
 
 # ------------------------------------------------------------------------- torch determinism

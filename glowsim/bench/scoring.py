@@ -132,6 +132,14 @@ class DetectionSet:
         labels = [v.item() if hasattr(v, "item") else v for v in np.asarray(labels, object)]
         return cls.make(boxes, labels, scores)
 
+    @classmethod
+    def named(cls, obj: Any, classes: Sequence[str]) -> "DetectionSet":
+        """`coerce`, with integer labels (a detector's class indices) turned into the names
+        ``classes[i]``, as the ground truth labels them; names are kept."""
+        d = cls.coerce(obj)
+        return cls.make(d.boxes, [lab if isinstance(lab, str) else classes[int(lab)] for lab in d.labels],
+                        d.scores)
+
 
 def _to_numpy(value: Any) -> Any:
     if hasattr(value, "detach"):  # torch tensor, without importing torch

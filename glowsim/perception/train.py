@@ -258,9 +258,19 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
                + (f" --out {out_dir}" if out_dir is not None else ""))
     entry = {"command": command, "config": cfg.to_dict(), "training": {**tc.__dict__, "device": device,
              "train_images": len(train), "val_images": len(val), "seconds": round(time.time() - t0, 1),
-             "history": history, "init": None if init is None else str(init)},
+             "history": history, "init": None if init is None else _init_record(Path(init))},
              "data": data, "also_train": extra, "metrics": best[1]}
     return save_weights(out / DEFAULT_FILES["detector"], "detector", cfg.to_dict(), best[2], entry)
+
+
+def _init_record(path: Path) -> dict[str, Any]:
+    """What a fine-tune started from: the weights' path, sha256 and the command that made them
+    (from their manifest), so the chain of trainings behind shipped weights stays on record."""
+    from glowsim.perception.weights import read_manifest
+
+    entry = read_manifest(path.parent)["files"].get(path.name, {})
+    return {"path": str(path), "sha256": entry.get("sha256"), "command": entry.get("command"),
+            "init": (entry.get("training") or {}).get("init")}
 
 
 @torch.no_grad()

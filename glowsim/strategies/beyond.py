@@ -48,9 +48,7 @@ def true_score(detections: Any, ground_truth: Any, classes: tuple[str, ...], iou
     benchmark's matching rule (``glowsim.bench.scoring.match_detections``)."""
     from glowsim.bench.scoring import DetectionSet, box_iou, match_detections
 
-    d = DetectionSet.coerce(detections)
-    names = [classes[int(lab)] if not isinstance(lab, str) else lab for lab in d.labels]
-    d = DetectionSet.make(d.boxes, names, d.scores)
+    d = DetectionSet.named(detections, classes)
     m = match_detections(d, ground_truth, iou, confidence, classes)
     tp, fp, n = m.tp, m.fp, m.n_objects
     precision = tp / (tp + fp) if tp + fp else 0.0

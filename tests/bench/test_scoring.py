@@ -142,6 +142,13 @@ def test_from_coco_and_coerce():
                           scores=torch.tensor([0.7]))
     assert match_detections(obj, g).status.tolist() == [CORRECT]
     assert DetectionSet.coerce({"boxes": [BOX], "labels": ["cup"], "scores": [1.0]}).labels == ("cup",)
+    # a detector's class indices become the ground truth's names
+    idx = SimpleNamespace(boxes=torch.tensor([[1.0, 2.0, 4.0, 6.0], BOX]), labels=torch.tensor([1, 2]),
+                          scores=torch.tensor([0.7, 0.2]))
+    named = DetectionSet.named(idx, list(CLASSES))
+    assert named.labels == (CLASSES[1], CLASSES[2]) and named.scores.tolist() == pytest.approx([0.7, 0.2])
+    assert match_detections(named, g).status.tolist()[0] == CORRECT
+    assert DetectionSet.named({"boxes": [BOX], "labels": ["cup"], "scores": [1.0]}, CLASSES).labels == ("cup",)
 
 
 def test_bad_boxes():

@@ -118,9 +118,11 @@ def test_fine_tune_from_weights_with_another_training_set(synthetic, tmp_path):
     man = json.loads((second / "manifest.json").read_text())["files"]["detector.pt"]
     assert f"--init {first / 'detector.pt'}" in man["command"]
     assert f"--also-train {other}" in man["command"]
-    assert man["training"]["init"] == str(first / "detector.pt")
-    assert man["also_train"][0]["hash"].startswith("sha256:")
     base = json.loads((first / "manifest.json").read_text())["files"]["detector.pt"]
+    init = man["training"]["init"]         # the chain of trainings stays on record
+    assert init["path"] == str(first / "detector.pt") and init["sha256"] == base["sha256"]
+    assert init["command"] == base["command"] and init["init"] is None
+    assert man["also_train"][0]["hash"].startswith("sha256:")
     assert man["training"]["train_images"] > base["training"]["train_images"]
     # a missing init file is a one-line error
     assert main(["train", "detector", "--data", str(synthetic), "--tiny", "--out", str(second),
