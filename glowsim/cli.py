@@ -183,17 +183,20 @@ def train_detector_cmd(data_dir: Path, out: Path | None, seed: int, tiny: bool, 
 @_train_options
 @click.option("--detector", "detector", type=click.Path(path_type=Path), default=None,
               help="detector weights whose features are modelled (default: OUT/detector.pt)")
+@click.option("--also-train", "also_train", type=click.Path(path_type=Path), multiple=True,
+              help="another data set whose training split is added (held-out log p stays --data's)")
 @click.option("--epochs", type=int, default=200, show_default=True)
 @click.option("--batch-size", type=int, default=128, show_default=True)
 @click.option("--lr", type=float, default=1e-4, show_default=True)
 def train_flow_cmd(data_dir: Path, out: Path | None, seed: int, tiny: bool, device: str,
-                   threads: int | None, detector: Path | None, epochs: int, batch_size: int,
-                   lr: float) -> None:
+                   threads: int | None, detector: Path | None, also_train: tuple[Path, ...],
+                   epochs: int, batch_size: int, lr: float) -> None:
     """Train the normalizing flow on detector features; report held-out log-likelihood."""
     from glowsim.perception.commands import train_flow_command
 
     train_flow_command(data_dir, out, detector_path=detector, epochs=epochs, batch_size=batch_size,
-                       lr=lr, seed=seed, tiny=tiny, device=device, threads=threads)
+                       lr=lr, seed=seed, tiny=tiny, device=device, threads=threads,
+                       also_train=tuple(also_train))
 
 
 # ------------------------------------------------------------------- ood, correlate (perception)

@@ -1,5 +1,6 @@
 """How a `glowsim data make` set is exposed: mean code value of the stored images and the
-auto-exposure's converged exposure and gain (stored per image in train.json).
+auto-exposure's converged exposure and gain, and the exposure and gain the captures used (after
+object metering, where the set has it, and the perturbation), all stored per image in train.json.
 
     python benchmarks/experiments/dataset_exposure.py out/indist4k [--every 20]
 
@@ -35,6 +36,10 @@ def main() -> None:
     print(f"converged exposure p5/p50/p95 {' / '.join(f'{v:.0f}' for v in np.percentile(exposure, q))}; "
           f"at the maximum ({exposure.max():.0f}): {np.mean(exposure >= exposure.max()):.0%}")
     print(f"converged gain p5/p50/p95 {' / '.join(f'{v:.0f}' for v in np.percentile(gain, q))}")
+    used_e = np.array([i["camera"]["params"]["exposure"] for i in images], float)
+    used_g = np.array([i["camera"]["params"]["gain"] for i in images], float)
+    print(f"used exposure p5/p50/p95 {' / '.join(f'{v:.0f}' for v in np.percentile(used_e, q))}; "
+          f"used gain p5/p50/p95 {' / '.join(f'{v:.0f}' for v in np.percentile(used_g, q))}")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ options picked by hand, on the `paper` protocol's views, scored exactly as `glow
 
     python benchmarks/experiments/hand_picked.py --views 20
     python benchmarks/experiments/hand_picked.py --views 20 --set "bright:exposure=600,gain=64,backlight_compensation=1"
+    python benchmarks/experiments/hand_picked.py --views 20 --sensor optics.glare=false   # a diagnosis
 
 Each `--set NAME:option=value,...` is a fixed setting (options not named keep the device
 defaults, auto modes off). Without `--set`, the settings of HAND_PICKED are tried: a person's
@@ -11,7 +12,9 @@ compensation). Every view is captured once per setting with the same noise seeds
 the protocol's confidence threshold are matched to the ground truth (IoU >= 0.5, same class,
 greedy, `glowsim.bench.scoring`). Prints correct detections and recall per setting, also over the
 unoccluded objects alone (visible fraction >= UNOCCLUDED: at most a tenth hidden by other shapes),
-and writes JSON (`--out`).
+and writes JSON (`--out`). `--sensor SECTION.FIELD=VALUE` changes a constant of the protocol's sensor
+preset (e.g. `optics.glare=false`, `pixel.shot_noise=false`, `pixel.read_noise=false`) to ask
+which part of the camera defeats the detector.
 """
 from __future__ import annotations
 
@@ -54,6 +57,19 @@ def parse_set(text: str) -> tuple[str, dict[str, float]]:
     return name.strip(), opts
 
 
+def parse_sensor(text: str) -> tuple[str, object]:
+    key, _, value = text.partition("=")
+    if not value or "." not in key:
+        raise SystemExit(f"--sensor {text!r}: write SECTION.FIELD=VALUE, e.g. optics.glare=false")
+    low = value.strip().lower()
+    if low in ("true", "false", "on", "off"):
+        return key.strip(), low in ("true", "on")
+    try:
+        return key.strip(), float(value)
+    except ValueError:
+        raise SystemExit(f"--sensor {text!r}: {value!r} is not a number or true/false") from None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--protocol", default="paper")
@@ -62,6 +78,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/hand_picked.json"))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--detector", type=Path, default=None, help="detector weights (default: shipped)")
+    ap.add_argument("--sensor", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                    help="change a sensor constant (repeatable), e.g. optics.glare=false")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -76,6 +94,8 @@ def main() -> None:
     from glowsim.scene.load import read_spec
     from glowsim.sensor.camera import Camera
     from glowsim.sensor.params import CameraParams
+    from glowsim.sensor.presets import preset
+    from glowsim.errors import UserError
 
     protocol = load_protocol(args.protocol)
     scene = Path(DEFAULT_SCENE)
@@ -85,7 +105,13 @@ def main() -> None:
     categories = [c["name"] for c in sorted(coco["categories"], key=lambda c: c["id"])]
     settings = dict(parse_set(s) for s in args.sets) if args.sets else HAND_PICKED
     settings = {"default": {}, **settings}
-    cam = Camera(protocol.sensor.preset)
+    config = preset(protocol.sensor.preset)
+    if args.sensor:
+        try:
+            config = config.replace(**dict(parse_sensor(t) for t in args.sensor))
+        except UserError as exc:
+            raise SystemExit(f"--sensor: {exc}") from None
+    cam = Camera(config)
     det = load_detector(args.detector)
     conf, iou = protocol.scoring.confidence, protocol.scoring.iou
     base = CameraParams.default()
@@ -130,6 +156,7 @@ def main() -> None:
         print(f"| {n} | {opts} | {t['correct']} | {t['recall']:.3f} | {t['recall_unoccluded']:.3f} "
               f"| {t['false']} |")
     write_json_atomic(args.out, {"protocol": protocol.name, "views": views, "objects": n_objects,
+                                 "sensor_changes": args.sensor,
                                  "unoccluded_objects": n_unoccluded, "unoccluded_min_fraction": UNOCCLUDED,
                                  "confidence": conf, "iou": iou, "settings": tally})
 

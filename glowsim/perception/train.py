@@ -289,9 +289,11 @@ def extract_features(detector: CenterNetDetector, samples: list[Sample], batch_s
 def train_flow(data_dir: Path, out_dir: Path | None = None, *, detector_path: Path | None = None,
                epochs: int = 200, batch_size: int = 128, lr: float = 1e-4, weight_decay: float = 1e-5,
                seed: int = 0, tiny: bool = False, device: str = "cpu", threads: int | None = None,
-               log: Log = print) -> dict[str, Any]:
+               also_train: tuple[Path, ...] = (), log: Log = print) -> dict[str, Any]:
     """Train the flow on F(I) of `data_dir`'s training split, F from the detector at
-    `detector_path` (default: `out_dir`/detector.pt); write flow.pt and its manifest entry."""
+    `detector_path` (default: `out_dir`/detector.pt); write flow.pt and its manifest entry.
+    `also_train`: more data sets whose training splits are added (e.g. the detector's whole
+    training distribution); the held-out log-likelihood stays that of `data_dir`'s validation split."""
     from glowsim.perception.weights import load_detector
 
     out, dev = _setup(out_dir, tiny, threads, device)
@@ -301,6 +303,9 @@ def train_flow(data_dir: Path, out_dir: Path | None = None, *, detector_path: Pa
     detector = load_detector(det_path).to(dev)
     limit = TINY_IMAGES if tiny else None
     train, _ = load_split(data_dir, "train", limit)
+    extra = [_data_entry(Path(d)) for d in also_train]
+    for d in also_train:
+        train = train + load_split(Path(d), "train", limit)[0]
     val, _ = load_split(data_dir, "val", limit)
     if len(train) < 2 or not val:
         raise UserError(f"{data_dir} has {len(train)} training and {len(val)} validation images; the "
@@ -351,13 +356,14 @@ def train_flow(data_dir: Path, out_dir: Path | None = None, *, detector_path: Pa
         f"({time.time() - t0:.0f} s)")
     command = (f"glowsim train flow --data {data_dir} --epochs {epochs} --batch-size {batch_size} "
                f"--lr {lr} --seed {seed}" + (" --tiny" if tiny else "")
+               + "".join(f" --also-train {d}" for d in also_train)
                + (f" --out {out_dir}" if out_dir is not None else "")
                + (f" --detector {detector_path}" if detector_path is not None else ""))
     entry = {"command": command, "config": cfg.to_dict(),
              "training": {**tc.__dict__, "device": device, "train_images": len(train),
                           "val_images": len(val), "seconds": round(time.time() - t0, 1),
                           "history": history},
-             "data": data, "detector": str(det_path), "detector_sha256": sha256_file(det_path),
-             "metrics": metrics}
+             "data": data, "also_train": extra, "detector": str(det_path),
+             "detector_sha256": sha256_file(det_path), "metrics": metrics}
     return save_weights(out / DEFAULT_FILES["flow"], "flow", cfg.to_dict(),
                         {k: v.cpu() for k, v in flow.state_dict().items()}, entry)

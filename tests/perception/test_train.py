@@ -127,3 +127,23 @@ def test_fine_tune_from_weights_with_another_training_set(synthetic, tmp_path):
     # a missing init file is a one-line error
     assert main(["train", "detector", "--data", str(synthetic), "--tiny", "--out", str(second),
                  "--init", str(tmp_path / "nope.pt")]) == 2
+
+
+def test_flow_with_another_training_set(synthetic, tmp_path):
+    """`train flow --also-train`: the other set's training features are added; the held-out
+    log-likelihood stays --data's validation split."""
+    models, other = tmp_path / "models", tmp_path / "other"
+    write_synthetic_dataset(other, images=12, seed=5)
+    assert main(["train", "detector", "--data", str(synthetic), "--tiny", "--out", str(models)]) == 0
+    assert main(["train", "flow", "--data", str(synthetic), "--tiny", "--out", str(models)]) == 0
+    one = json.loads((models / "manifest.json").read_text())["files"]["flow.pt"]
+    assert main(["train", "flow", "--data", str(synthetic), "--tiny", "--out", str(models),
+                 "--also-train", str(other)]) == 0
+    two = json.loads((models / "manifest.json").read_text())["files"]["flow.pt"]
+    assert f"--also-train {other}" in two["command"] and two["also_train"][0]["hash"].startswith("sha256:")
+    assert two["training"]["train_images"] > one["training"]["train_images"]
+    assert two["training"]["val_images"] == one["training"]["val_images"]
+    assert one["also_train"] == []
+    load_flow(models / "flow.pt", models / "detector.pt")
+    assert main(["train", "flow", "--data", str(synthetic), "--tiny", "--out", str(models),
+                 "--also-train", str(tmp_path / "missing")]) == 2
