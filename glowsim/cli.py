@@ -50,7 +50,8 @@ def scene_check(scene_xml: Path) -> None:
 @scene.command("family")
 @click.option("--count", type=int, default=10, show_default=True, help="members to list")
 @click.option("--seed0", type=int, default=0, show_default=True, help="first member's seed")
-@click.option("--variant", type=click.Choice(["train", "ood", "dim"]), default="train", show_default=True)
+@click.option("--variant", type=click.Choice(["train", "ood", "dim", "lamp"]), default="train",
+              show_default=True, help="the family variant (glowsim.scene.family.VARIANTS)")
 @click.option("--write", "write_dir", type=click.Path(path_type=Path), default=None,
               help="also write the members' XML files into this folder")
 def scene_family(count: int, seed0: int, variant: str, write_dir: Path | None) -> None:

@@ -187,10 +187,7 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
     data_dir = Path(data_dir)
     data = _data_entry(data_dir)
     limit = TINY_IMAGES if tiny else None
-    train, _ = load_split(data_dir, "train", limit)
-    extra = [_data_entry(Path(d)) for d in also_train]
-    for d in also_train:
-        train = train + load_split(Path(d), "train", limit)[0]
+    train, extra = _training_split(data_dir, also_train, limit)
     val, val_coco = load_split(data_dir, "val", limit)
     if not train or not val:
         raise UserError(f"{data_dir} has {len(train)} training and {len(val)} validation images; "
@@ -263,6 +260,17 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
     return save_weights(out / DEFAULT_FILES["detector"], "detector", cfg.to_dict(), best[2], entry)
 
 
+def _training_split(data_dir: Path, also_train: tuple[Path, ...], limit: int | None
+                    ) -> tuple[list[Sample], list[dict[str, Any]]]:
+    """The training split of `data_dir` with those of `also_train` appended, and the manifest
+    entries (`_data_entry`) of the added sets."""
+    train, _ = load_split(data_dir, "train", limit)
+    extra = [_data_entry(Path(d)) for d in also_train]
+    for d in also_train:
+        train = train + load_split(Path(d), "train", limit)[0]
+    return train, extra
+
+
 def _init_record(path: Path) -> dict[str, Any]:
     """What a fine-tune started from: the weights' path, sha256 and the command that made them
     (from their manifest), so the chain of trainings behind shipped weights stays on record."""
@@ -302,10 +310,7 @@ def train_flow(data_dir: Path, out_dir: Path | None = None, *, detector_path: Pa
     det_path = Path(detector_path) if detector_path is not None else out / DEFAULT_FILES["detector"]
     detector = load_detector(det_path).to(dev)
     limit = TINY_IMAGES if tiny else None
-    train, _ = load_split(data_dir, "train", limit)
-    extra = [_data_entry(Path(d)) for d in also_train]
-    for d in also_train:
-        train = train + load_split(Path(d), "train", limit)[0]
+    train, extra = _training_split(data_dir, also_train, limit)
     val, _ = load_split(data_dir, "val", limit)
     if len(train) < 2 or not val:
         raise UserError(f"{data_dir} has {len(train)} training and {len(val)} validation images; the "

@@ -497,33 +497,46 @@ LAMP_ROOM_IRRADIANCE = (0.05, 100.0)
 LAMP_RADIANCE = (25.0, 400.0)
 
 
+#: Shape id of the ``lamp`` variant's tube lamp: scenery, never a box.
+LAMP_ID = "lamp"
+#: Room-light range (irradiance at the table centre) of each variant.
+_ROOM_RANGE = {"train": ROOM_IRRADIANCE, "ood": ROOM_IRRADIANCE, "dim": DIM_IRRADIANCE,
+               "lamp": LAMP_ROOM_IRRADIANCE}
+
+
+def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return math.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * rng.random())
+
+
+def _placed_shape(p: "Placement", body: str) -> str:
+    """A placed mesh: its ply, its transform (scale, yaw, position on the table) and ``body``
+    (its bsdf, and an emitter for a lamp)."""
+    return (f'<shape type="ply" id="{p.shape_id}">\n'
+            f'    <string name="filename" value="meshes/{p.mesh}.ply"/>\n'
+            f'    <transform name="to_world">\n'
+            f'        <scale value="{_f(p.scale)}"/>\n'
+            f'        <rotate z="1" angle="{_f(p.yaw_deg, 2)}"/>\n'
+            f'        <translate x="{_f(p.x)}" y="{_f(p.y)}" z="0"/>\n'
+            f'    </transform>\n{_indent(body, 4)}\n</shape>')
+
+
 def _lamp(rng: np.random.Generator, p: "Placement") -> tuple[str, tuple[str, str]]:
     """The tube lamp at placement ``p``: its xml and its ``<default>`` (``lamp_radiance``)."""
-    u = rng.random
-    radiance = math.exp(math.log(LAMP_RADIANCE[0])
-                        + (math.log(LAMP_RADIANCE[1]) - math.log(LAMP_RADIANCE[0])) * u())
-    color = np.array(_kelvin_tint(2700 + 3800 * u()))
-    xml = (f'<shape type="ply" id="lamp">\n'
-           f'    <string name="filename" value="meshes/{p.mesh}.ply"/>\n'
-           f'    <transform name="to_world">\n'
-           f'        <scale value="{_f(p.scale)}"/>\n'
-           f'        <rotate z="1" angle="{_f(p.yaw_deg, 2)}"/>\n'
-           f'        <translate x="{_f(p.x)}" y="{_f(p.y)}" z="0"/>\n'
-           f'    </transform>\n'
-           f'    <bsdf type="diffuse">\n        <rgb name="reflectance" value="0.8"/>\n    </bsdf>\n'
-           f'    <emitter type="area">\n        <rgb name="radiance" value="$lamp_radiance"/>\n'
-           f'    </emitter>\n</shape>')
-    return xml, ("lamp_radiance", _rgb(color * radiance))
+    radiance = _log_uniform(rng, *LAMP_RADIANCE)
+    color = np.array(_kelvin_tint(2700 + 3800 * rng.random()))
+    body = ('<bsdf type="diffuse">\n    <rgb name="reflectance" value="0.8"/>\n</bsdf>\n'
+            '<emitter type="area">\n    <rgb name="radiance" value="$lamp_radiance"/>\n</emitter>')
+    return _placed_shape(p, body), ("lamp_radiance", _rgb(color * radiance))
 
 
-def _lights(rng: np.random.Generator, ood: bool, dim: bool = False,
-            irradiance: tuple[float, float] | None = None) -> tuple[str, list[tuple[str, str]]]:
+def _lights(rng: np.random.Generator, ood: bool, irradiance: tuple[float, float] = ROOM_IRRADIANCE
+            ) -> tuple[str, list[tuple[str, str]]]:
     """Ceiling light(s) and ambient: the xml and the ``<default>`` parameters it uses
     (``ceiling_radiance`` and, for a second OOD light, ``ceiling_radiance_2``, as "r, g, b";
-    ``ambient``, a grey radiance)."""
+    ``ambient``, a grey radiance). ``irradiance``: the range the light's irradiance at the table
+    centre is drawn from (log-uniform)."""
     u = rng.random
-    lo, hi = irradiance or (DIM_IRRADIANCE if dim else ROOM_IRRADIANCE)
-    target_e = math.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * u())  # irradiance at origin
+    target_e = _log_uniform(rng, *irradiance)  # irradiance at origin
     n_lights = 1 if not ood else 1 + int(u() < 0.5)
     xml = []
     defaults: list[tuple[str, str]] = []
@@ -622,36 +635,28 @@ def _build_cached(seed: int, variant: str, classes: tuple[str, ...], _token: tup
         dcount[kind] = dcount.get(kind, 0) + 1
         items.append((f"distractor_{kind}_{dcount[kind]}", kind, None))
     if variant == "lamp":   # placed with the clutter, so it lies among (and lights) the objects
-        items.append(("lamp", "lamp_tube", None))
+        items.append((LAMP_ID, "lamp_tube", None))
 
     table_half = (0.5 + 0.3 * rng.random(), 0.35 + 0.15 * rng.random())
     style, placed = _layout(rng, items, table_half, ood)
     table = _table_bsdf(rng, ood, table_half)
-    lights, defaults = _lights(rng, ood, dim=variant == "dim",
-                               irradiance=LAMP_ROOM_IRRADIANCE if variant == "lamp" else None)
+    lights, defaults = _lights(rng, ood, _ROOM_RANGE[variant])
     walls = _walls(rng) if ood else ""
 
     shapes = []
     for p in placed:
-        if p.shape_id == "lamp":
+        if p.shape_id == LAMP_ID:
             xml, default = _lamp(rng, p)
             shapes.append(xml)
             defaults.append(default)
             continue
         bsdf = _object_bsdf(p.category, rng, ood) if p.category else _distractor_bsdf(p.mesh, rng)
-        shapes.append(
-            f'<shape type="ply" id="{p.shape_id}">\n'
-            f'    <string name="filename" value="meshes/{p.mesh}.ply"/>\n'
-            f'    <transform name="to_world">\n'
-            f'        <scale value="{_f(p.scale)}"/>\n'
-            f'        <rotate z="1" angle="{_f(p.yaw_deg, 2)}"/>\n'
-            f'        <translate x="{_f(p.x)}" y="{_f(p.y)}" z="0"/>\n'
-            f'    </transform>\n{_indent(bsdf, 4)}\n</shape>')
+        shapes.append(_placed_shape(p, bsdf))
 
     member = FamilyMember(
         seed=int(seed), variant=variant,
         shape_ids=tuple(p.shape_id for p in placed if p.category),
-        distractors=tuple(p.shape_id for p in placed if not p.category and p.shape_id != "lamp"),
+        distractors=tuple(p.shape_id for p in placed if not p.category and p.shape_id != LAMP_ID),
         layout=style)
     body = "\n\n".join(
         [f'<emitter type="constant" id="ambient_light">\n'

@@ -17,6 +17,16 @@ def test_family_list_and_render_by_seed(capsys, tmp_path):
     assert {a["shape_id"] for a in coco["annotations"]} <= set(placed)
 
 
+def test_family_command_offers_every_variant(capsys):
+    from glowsim.scene.family import VARIANTS
+    from glowsim.scene.load import FAMILY_PREFIXES
+
+    assert set(FAMILY_PREFIXES.values()) == set(VARIANTS)
+    for variant in VARIANTS:
+        assert main(["scene", "family", "--count", "1", "--variant", variant]) == 0
+        assert capsys.readouterr().out.startswith(f"{variant} seed 0")
+
+
 def test_benchmark_scene_check(capsys):
     assert main(["scene", "check", str(SCENES_DIR / "tabletop_backlit.xml")]) == 0
     out = capsys.readouterr().out
