@@ -57,7 +57,7 @@ def scene_check(scene_xml: Path) -> None:
 @scene.command("family")
 @click.option("--count", type=int, default=10, show_default=True, help="members to list")
 @click.option("--seed0", type=int, default=0, show_default=True, help="first member's seed")
-@click.option("--variant", type=click.Choice(["train", "ood", "dim", "lamp"]), default="train",
+@click.option("--variant", type=click.Choice(["train", "ood", "dim", "lamp", "general"]), default="train",
               show_default=True, help="the family variant (glowsim.scene.family.VARIANTS)")
 @click.option("--write", "write_dir", type=click.Path(path_type=Path), default=None,
               help="also write the members' XML files into this folder")
@@ -135,19 +135,27 @@ def data() -> None:
 @click.option("--val-fraction", type=float, default=0.1, show_default=True, help="fraction of scenes held out")
 @click.option("--jobs", type=int, default=1, show_default=True, help="worker processes (one thread each)")
 @click.option("--family-variant", default="train", show_default=True,
-              help="scene family: train (normally lit), dim (dim rooms) or lamp (a bright lamp "
-                   "among the clutter, dark to normal rooms)")
+              help="scene family: train (normally lit), dim (dim rooms), lamp (a bright lamp "
+                   "among the clutter, dark to normal rooms) or general (the COCO-like mix the "
+                   "shipped weights are trained on: docs/perception.md)")
+@click.option("--radius", default="0.35,0.6", show_default=True,
+              help="camera distance band LO,HI in metres")
+@click.option("--elevation", default="40,85", show_default=True,
+              help="camera elevation band LO,HI in degrees (below 90)")
+@click.option("--gain-trade", type=float, default=0.0, show_default=True,
+              help="probability that a capture trades exposure for a random analog gain")
 @click.option("--metering", default=None,
               help="exposure of the captures: frame (the camera's auto-exposure) or objects "
                    "(exposed for the objects' pixels); default objects for --family-variant lamp, "
                    "else frame")
 def data_make(out: Path, images: int, seed: int, views_per_scene: int, spp: int, resolution: str,
-              val_fraction: float, jobs: int, family_variant: str, metering: str | None) -> None:
+              val_fraction: float, jobs: int, family_variant: str, radius: str, elevation: str,
+              gain_trade: float, metering: str | None) -> None:
     """Render and capture family scenes: 8-bit PNGs and COCO train/val annotations in OUT."""
     from glowsim.perception.commands import data_make_command
 
     data_make_command(out, images, seed, views_per_scene, spp, resolution, val_fraction, jobs,
-                      family_variant, metering)
+                      family_variant, metering, radius, elevation, gain_trade)
 
 
 # ---------------------------------------------------------------------------- train (perception)
@@ -176,15 +184,17 @@ def _train_options(f):
               help="another data set whose training split is added (validation stays --data's)")
 @click.option("--init", "init", type=click.Path(path_type=Path), default=None,
               help="start from these detector weights (fine-tune) instead of a fresh model")
+@click.option("--photometric", type=click.Choice(["none", "yolov4"]), default="none", show_default=True,
+              help="photometric augmentation: yolov4 = YOLOv4's hue/saturation/exposure jitter and blur")
 def train_detector_cmd(data_dir: Path, out: Path | None, seed: int, tiny: bool, device: str,
                        threads: int | None, epochs: int, batch_size: int, lr: float,
-                       also_train: tuple[Path, ...], init: Path | None) -> None:
+                       also_train: tuple[Path, ...], init: Path | None, photometric: str) -> None:
     """Train the CenterNet-style detector; report pycocotools mAP on the validation split."""
     from glowsim.perception.commands import train_detector_command
 
     train_detector_command(data_dir, out, epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
                            tiny=tiny, device=device, threads=threads,
-                           also_train=tuple(also_train), init=init)
+                           also_train=tuple(also_train), init=init, photometric=photometric)
 
 
 @train.command("flow")

@@ -113,7 +113,7 @@ AUTO_FRAME_SALT = 0xAE
 #: The scene family's variants (``glowsim.scene.family``): member ``seed`` of variant ``v`` draws
 #: from ``SeedSequence([seed, FAMILY_VARIANT_SALTS[v]])``, so each variant has its own stream and a
 #: new variant leaves the others' members as they are. A new variant needs a new salt here.
-FAMILY_VARIANT_SALTS: dict[str, int] = {"train": 0, "ood": 1, "dim": 2, "lamp": 3}
+FAMILY_VARIANT_SALTS: dict[str, int] = {"train": 0, "ood": 1, "dim": 2, "lamp": 3, "general": 4}
 #: Seeds of the procedural textures' random layers (``glowsim.scene.textures``, written by
 #: ``glowsim assets build``), by (texture, layer): each layer has a stream of its own.
 TEXTURE_SEEDS: dict[tuple[str, str], int] = {

@@ -4,6 +4,12 @@ options picked by hand, on the `paper` protocol's views, scored exactly as `glow
     python benchmarks/experiments/hand_picked.py --views 20
     python benchmarks/experiments/hand_picked.py --views 20 --set "bright:exposure=600,gain=64,backlight_compensation=1"
     python benchmarks/experiments/hand_picked.py --views 20 --sensor optics.glare=false   # a diagnosis
+    python benchmarks/experiments/hand_picked.py --views 83 --grid --out out/detectable.json
+
+`--grid` tries the documented grid GRID instead (exposure x gain x backlight compensation, 100
+settings) and also reports, for each object, whether *some* setting of the grid makes the detector
+find it ("detectable": the paper's premise that every object is visible to a person under some
+setting), overall and per class.
 
 Each `--set NAME:option=value,...` is a fixed setting (options not named keep the device
 defaults, auto modes off). Without `--set`, the settings of HAND_PICKED are tried: a person's
@@ -38,6 +44,19 @@ HAND_PICKED: dict[str, dict[str, int]] = {
     "exp×8, gain 96, backlight, contrast 40": {"exposure": 1328, "gain": 96,
                                                "backlight_compensation": 1, "contrast": 40},
 }
+
+
+#: The grid of `--grid`: exposure from 1/8 to 60x the default 166 (the device's 1-10000 range,
+#: about one EV apart), every quarter of the gain's 0-128, backlight compensation off and on; the
+#: other options at the device defaults, auto modes off.
+GRID_EXPOSURE = (21, 42, 83, 166, 332, 664, 1328, 2656, 5312, 10000)
+GRID_GAIN = (0, 32, 64, 96, 128)
+GRID_BACKLIGHT = (0, 1)
+GRID: dict[str, dict[str, int]] = {
+    f"e{e} g{g} b{b}": {"exposure": e, "gain": g, "backlight_compensation": b}
+    for e in GRID_EXPOSURE for g in GRID_GAIN for b in GRID_BACKLIGHT}
+#: Settings captured together (one batch of the camera and the detector).
+CHUNK = 20
 
 
 #: An object counts as unoccluded when at least this fraction of its in-frame pixels is visible.
@@ -75,6 +94,7 @@ def main() -> None:
     ap.add_argument("--protocol", default="paper")
     ap.add_argument("--views", type=int, default=20, help="first N views of the protocol")
     ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--grid", action="store_true", help="the settings of GRID, and detectability")
     ap.add_argument("--out", type=Path, default=Path("out/hand_picked.json"))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--detector", type=Path, default=None, help="detector weights (default: shipped)")
@@ -104,7 +124,7 @@ def main() -> None:
     views = view_indices(render_dir)[:args.views]
     coco = read_annotations(render_dir)
     categories = [c["name"] for c in sorted(coco["categories"], key=lambda c: c["id"])]
-    settings = dict(parse_set(s) for s in args.sets) if args.sets else HAND_PICKED
+    settings = dict(parse_set(s) for s in args.sets) if args.sets else (GRID if args.grid else HAND_PICKED)
     settings = {"default": {}, **settings}
     config = preset(protocol.sensor.preset)
     if args.sensor:
@@ -120,6 +140,7 @@ def main() -> None:
     tally = {n: {"correct": 0, "false": 0, "correct_unoccluded": 0,
                  "per_class": {c: 0 for c in categories}} for n in settings}
     n_objects = n_unoccluded = 0
+    detectable = {c: [0, 0] for c in categories}   # class: [found by some setting, objects]
     t0 = time.time()
     for v in views:
         (rv,) = load_render(render_dir, views=[v])
@@ -132,9 +153,13 @@ def main() -> None:
         n_unoccluded += int(unocc.sum())
         names = list(params)
         seed = derive_seed(protocol.root_seed, "hand_picked", v)
-        cap = cam.capture(prep, [params[n] for n in names], [seed] * len(names))
-        with torch.inference_mode():
-            dets = det.detect(cap.images)
+        dets = []
+        for k in range(0, len(names), CHUNK):
+            chunk = names[k:k + CHUNK]
+            cap = cam.capture(prep, [params[n] for n in chunk], [seed] * len(chunk))
+            with torch.inference_mode():
+                dets.extend(det.detect(cap.images))
+        found = np.zeros(len(anns), bool)
         for n, d in zip(names, dets):
             d = DetectionSet.named(d, det.classes)      # class indices -> names, as the runner
             m = match_detections(d, gt, iou_threshold=iou, confidence=conf)
@@ -142,8 +167,12 @@ def main() -> None:
             t["correct"] += m.tp
             t["false"] += m.fp
             t["correct_unoccluded"] += int(unocc[m.gt_index[m.correct]].sum())
+            found[m.gt_index[m.correct]] = True
             for gi in m.gt_index[m.correct]:
                 t["per_class"][gt.labels[gi]] += 1
+        for gi in np.flatnonzero(~gt.ignore):
+            detectable[gt.labels[gi]][0] += int(found[gi])
+            detectable[gt.labels[gi]][1] += 1
     print(f"{len(views)} views of `{protocol.name}`, {n_objects} objects (not ignored), "
           f"{n_unoccluded} of them unoccluded; confidence >= {conf}, IoU >= {iou}; "
           f"{time.time() - t0:.0f} s\n")
@@ -156,7 +185,13 @@ def main() -> None:
         opts = ", ".join(f"{k} {int(v)}" for k, v in settings[n].items()) or "device defaults"
         print(f"| {n} | {opts} | {t['correct']} | {t['recall']:.3f} | {t['recall_unoccluded']:.3f} "
               f"| {t['false']} |")
+    n_found = sum(f for f, _ in detectable.values())
+    print(f"\ndetectable under some setting of the {len(settings)}: {n_found} of {n_objects} "
+          f"({n_found / max(n_objects, 1):.3f}); per class: "
+          + ", ".join(f"{c} {f}/{n}" for c, (f, n) in detectable.items()))
     write_json_atomic(args.out, {"protocol": protocol.name, "views": views, "objects": n_objects,
+                                 "detectable": n_found, "detectable_fraction": n_found / max(n_objects, 1),
+                                 "detectable_per_class": detectable,
                                  "sensor_changes": args.sensor,
                                  "unoccluded_objects": n_unoccluded, "unoccluded_min_fraction": UNOCCLUDED,
                                  "confidence": conf, "iou": iou, "settings": tally})

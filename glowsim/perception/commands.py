@@ -7,20 +7,35 @@ from typing import Any
 
 import click
 
+from glowsim.errors import UserError
+
 
 def data_make_command(out: Path, images: int, seed: int, views_per_scene: int, spp: int,
                       resolution: str, val_fraction: float, jobs: int = 1,
-                      family_variant: str = "train", metering: str | None = None) -> None:
+                      family_variant: str = "train", metering: str | None = None,
+                      radius: str = "0.35,0.6", elevation: str = "40,85",
+                      gain_trade: float = 0.0) -> None:
     from glowsim.perception.data import make_dataset
     from glowsim.scene.views import parse_resolution
 
     info = make_dataset(out, images, seed, views_per_scene=views_per_scene, spp=spp,
                         resolution=parse_resolution(resolution), val_fraction=val_fraction,
-                        jobs=jobs, family_variant=family_variant, metering=metering)
+                        jobs=jobs, family_variant=family_variant, metering=metering,
+                        radius=_band(radius, "--radius"), elevation=_band(elevation, "--elevation"),
+                        gain_trade=gain_trade)
     c = info["counts"]
     click.echo(f"wrote {c['train']['images']} training and {c['val']['images']} validation images "
                f"({c['train']['annotations'] + c['val']['annotations']} boxes) to {out} "
                f"in {info['seconds']:.0f} s; {info['hash']}")
+
+
+def _band(text: str, flag: str) -> tuple[float, float]:
+    """'LO,HI' as two floats; a one-line error otherwise."""
+    try:
+        lo, hi = (float(x) for x in text.split(","))
+    except ValueError:
+        raise UserError(f"{flag} {text!r} is not a band", f"write it as LO,HI, e.g. {flag} 0.3,0.9") from None
+    return lo, hi
 
 
 def _ap_line(metrics: dict[str, Any]) -> str:

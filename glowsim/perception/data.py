@@ -28,6 +28,7 @@ import math
 import shutil
 import time
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -85,6 +86,12 @@ class DataConfig:
     family_variant: str = "train"
     max_depth: int = 6
     metering: str = "frame"
+    #: The camera's view band (distance to the target in metres, elevation in degrees).
+    radius: tuple[float, float] = (0.35, 0.60)
+    elevation: tuple[float, float] = (40.0, 85.0)
+    #: Probability that a capture trades exposure for analog gain (same brightness, the noise of
+    #: a random gain: `trade_gain`).
+    gain_trade: float = 0.0
 
     def validate(self) -> None:
         if self.images < 2:
@@ -95,6 +102,11 @@ class DataConfig:
             raise UserError(f"--val-fraction must be in (0, 1), got {self.val_fraction}")
         rw, rh = self.render_resolution
         w, h = self.resolution
+        from glowsim.scene.views import validate_band
+
+        validate_band(self.radius, self.elevation)
+        if not 0.0 <= self.gain_trade <= 1.0:
+            raise UserError(f"--gain-trade must be a probability in [0, 1], got {self.gain_trade}")
         if self.metering not in METERING:
             raise UserError(f"unknown --metering {self.metering!r}", f"choose one of {', '.join(METERING)}")
         if rw % w or rh % h or rw // w != rh // h:
@@ -103,8 +115,11 @@ class DataConfig:
 
     def to_dict(self) -> dict[str, Any]:
         d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-        if d["metering"] == "frame":   # the default is left out: data sets made before it match
-            del d["metering"]
+        # defaults added later are left out, so that data sets made before them still match
+        for key, default in (("metering", "frame"), ("radius", [0.35, 0.60]),
+                             ("elevation", [40.0, 85.0]), ("gain_trade", 0.0)):
+            if d[key] == default:
+                del d[key]
         return d
 
     @property
@@ -120,6 +135,20 @@ def perturb(params: Any, rng: np.random.Generator) -> Any:
         v = float(getattr(params, name))
         changes[name] = v * math.exp(rng.normal(0.0, sigma)) if kind == "log" else v + rng.normal(0.0, sigma)
     return params.replace(**changes)
+
+
+def trade_gain(params: Any, rng: np.random.Generator, gain_per_code: float) -> Any:
+    """`params` with the exposure traded for analog gain: the gain drawn uniform over the device's
+    range, the exposure scaled so that exposure x (1 + gain x gain_per_code) is unchanged (within
+    the exposure's limits) — the frame keeps its brightness and gets the shot and read noise of a
+    random gain, as photos in a data set come from cameras at every ISO."""
+    from glowsim.sensor.params import option
+
+    g_opt, e_opt = option("gain"), option("exposure")
+    g = float(rng.uniform(g_opt.lo, g_opt.hi))
+    amp = (1 + params.gain * gain_per_code) * params.exposure
+    e = min(max(amp / (1 + g * gain_per_code), e_opt.lo), e_opt.hi)
+    return params.replace(gain=g, exposure=e)
 
 
 def split_scenes(n_scenes: int, val_fraction: float, seed: int) -> set[int]:
@@ -150,6 +179,7 @@ class Capturer:
         self.start = self.defaults.replace(auto_exposure=True, auto_white_balance=True)
         self.k = cfg.render_resolution[0] // cfg.resolution[0]
         self.metering = cfg.metering
+        self.gain_trade = cfg.gain_trade
 
     def meter_objects(self, prep: Any, converged: Any, objects: np.ndarray, seed: int) -> Any:
         """`converged` re-exposed for the pixels `objects` (bool H×W at the capture size): see
@@ -205,7 +235,12 @@ class Capturer:
             chosen = converged
             if self.metering == "objects" and objects is not None and int(objects.sum()) >= 64:
                 chosen = self.meter_objects(prep, converged, objects, seed)
-            return converged, perturb(chosen, generator(derive_seed(seed, "perturb")))
+            params = perturb(chosen, generator(derive_seed(seed, "perturb")))
+            if self.gain_trade > 0.0:
+                rng = generator(derive_seed(seed, "gain_trade"))
+                if rng.random() < self.gain_trade:
+                    params = trade_gain(params, rng, self.cam.config.pixel.gain_per_code)
+            return converged, params
         if isinstance(mode, (int, float)) and not isinstance(mode, bool) and mode > 0:
             return converged, converged.replace(exposure=converged.exposure * float(mode),
                                                 auto_exposure=False, auto_white_balance=False)
@@ -242,16 +277,21 @@ def _scale_ann(ann: dict[str, Any], s: float, cat_ids: dict[str, int], names: tu
 def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: Capturer,
                 val: set[int], bar: tqdm) -> list[dict[str, Any]]:
     from glowsim.scene.dataset import load_render
-    from glowsim.scene.family import write_family_scene
+    from glowsim.scene.family import family_scene, write_family_scene
+    from glowsim.scene.family_draw import emitter_contrast
     from glowsim.scene.render import render_scene
 
-    scene_seed = derive_seed(cfg.seed, "data", "scene", i) % (2 ** 31)
+    scene_seed = scene_seeds(cfg)[i]
     work = out / ".work" / f"scene_{i:05d}"
     shutil.rmtree(work, ignore_errors=True)
     try:
         xml = write_family_scene(scene_seed, work / "scene.xml", variant=cfg.family_variant)
+        described = family_scene(scene_seed, cfg.family_variant)
+        lighting = {"lighting": described.lighting,
+                    "emitter_contrast": round(emitter_contrast(described), 3)}
         render_scene(xml, work / "render", views=n_views, seed=scene_seed, spp=cfg.spp,
                      resolution=cfg.render_resolution, max_depth=cfg.max_depth,
+                     radius=tuple(cfg.radius), elevation_deg=tuple(cfg.elevation),
                      progress=False)   # through the shared render cache: a re-run re-captures only
         views = load_render(work / "render")
         cat_ids = {n: k + 1 for k, n in enumerate(DEFAULT_CLASSES)}
@@ -266,11 +306,48 @@ def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: Capt
             records.append({"file_name": name, "width": cfg.resolution[0], "height": cfg.resolution[1],
                             "scene": i, "scene_seed": scene_seed, "view": v.index, "sha256": digest,
                             "pose": {k: v.meta["pose"][k] for k in ("radius", "elevation_deg", "azimuth_deg")},
-                            "camera": cam, "split": "val" if i in val else "train", "annotations": anns})
+                            "camera": cam, **lighting,
+                            "split": "val" if i in val else "train", "annotations": anns})
             bar.update(1)
         return records
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+@lru_cache(maxsize=8)
+def scene_seeds(cfg: DataConfig) -> tuple[int, ...]:
+    """The family seed of each scene of the set. For the ``general`` variant the benchmark's
+    condition (``glowsim.scene.family_draw.is_severe``) is capped at SEVERE_MAX_FRACTION of the
+    scenes: a severe member beyond the cap is replaced by the next redraw that is not severe, so
+    the rule holds for every set, whatever its seed and size (docs/perception.md)."""
+    from glowsim.scene.family import family_scene
+    from glowsim.scene.family_draw import SEVERE_MAX_FRACTION, is_severe
+
+    cap = math.floor(SEVERE_MAX_FRACTION * cfg.scenes)
+    seeds, severe = [], 0
+    for i in range(cfg.scenes):
+        seed = derive_seed(cfg.seed, "data", "scene", i) % (2 ** 31)
+        if cfg.family_variant == "general":
+            k = 0
+            while severe >= cap and is_severe(family_scene(seed, "general")):
+                k += 1
+                seed = derive_seed(cfg.seed, "data", "scene", i, "redraw", k) % (2 ** 31)
+            severe += is_severe(family_scene(seed, "general"))
+        seeds.append(seed)
+    return tuple(seeds)
+
+
+def lighting_counts(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Images per lighting kind and the fraction of images of the benchmark's condition."""
+    from glowsim.scene.family_draw import SEVERE_CONTRAST
+
+    kinds: dict[str, int] = {}
+    for r in records:
+        kinds[r.get("lighting", "?")] = kinds.get(r.get("lighting", "?"), 0) + 1
+    severe = sum(1 for r in records if r.get("emitter_contrast", 0.0) >= SEVERE_CONTRAST)
+    return {"images": dict(sorted(kinds.items())), "severe_images": severe,
+            "severe_fraction": round(severe / max(1, len(records)), 4),
+            "severe_contrast": SEVERE_CONTRAST}
 
 
 def _views_of(cfg: DataConfig, i: int) -> int:
@@ -357,7 +434,9 @@ def _run_parallel(out: Path, cfg: DataConfig, val: set[int], todo: list[int], jo
 def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8, spp: int = 16,
                  resolution: tuple[int, int] = (320, 240), val_fraction: float = 0.1,
                  progress: bool = True, jobs: int = 1, family_variant: str = "train",
-                 metering: str | None = None) -> dict[str, Any]:
+                 metering: str | None = None, radius: tuple[float, float] = (0.35, 0.60),
+                 elevation: tuple[float, float] = (40.0, 85.0),
+                 gain_trade: float = 0.0) -> dict[str, Any]:
     """Render and capture the in-distribution data set into `out`; returns dataset.json's content.
 
     `jobs` > 1 makes scenes in that many worker processes (one thread each): rendering a family
@@ -376,7 +455,9 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                      resolution=tuple(resolution), val_fraction=val_fraction,
                      render_resolution=(2 * resolution[0], 2 * resolution[1]),
                      family_variant=family_variant,
-                     metering=metering or ("objects" if family_variant == "lamp" else "frame"))
+                     metering=metering or ("objects" if family_variant == "lamp" else "frame"),
+                     radius=tuple(float(x) for x in radius),
+                     elevation=tuple(float(x) for x in elevation), gain_trade=float(gain_trade))
     cfg.validate()
     out = ensure_writable_dir(Path(out))
     cfg_path = out / "config.json"
@@ -409,6 +490,11 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                         f"--views-per-scene {views_per_scene} --spp {spp} "
                         f"--resolution {resolution[0]}x{resolution[1]} --val-fraction {val_fraction}"
                         + (f" --family-variant {family_variant}" if family_variant != "train" else "")
-                        + (f" --metering {metering}" if metering else "")),
-            "perturbations": [list(p) for p in PERTURBATIONS], "seconds": round(time.time() - t0, 1)}
+                        + (f" --metering {metering}" if metering else "")
+                        + (f" --radius {cfg.radius[0]:g},{cfg.radius[1]:g}"
+                           f" --elevation {cfg.elevation[0]:g},{cfg.elevation[1]:g}"
+                           if "radius" in cfg.to_dict() or "elevation" in cfg.to_dict() else "")
+                        + (f" --gain-trade {cfg.gain_trade:g}" if cfg.gain_trade else "")),
+            "perturbations": [list(p) for p in PERTURBATIONS], "lighting": lighting_counts(records),
+            "seconds": round(time.time() - t0, 1)}
     return write_index(out, records, info)

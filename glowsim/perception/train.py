@@ -1,10 +1,10 @@
 """`glowsim train detector` and `glowsim train flow`.
 
 The detector: CenterNet loss, AdamW with a linear warm-up and cosine decay, geometric augmentation
-only — horizontal flips and a random zoom with crop or pad (`zoom_crop`, as CenterNet trains), no
-photometric augmentation (it would teach the detector the very exposure robustness the benchmark
-measures) — pycocotools mAP on the validation split every few epochs, the best
-checkpoint kept. The flow: as in the paper, Adam lr 1e-4, weight decay 1e-5, 200 epochs, on F(I) of
+— horizontal flips and a random zoom with crop or pad (`zoom_crop`, as CenterNet trains) — and,
+with `photometric="yolov4"`, the photometric augmentation YOLOv4 trains with (`yolov4_photometric`:
+darknet's hue/saturation/exposure jitter, and a random blur), pycocotools mAP on the validation
+split every few epochs, the best checkpoint kept. The flow: as in the paper, Adam lr 1e-4, weight decay 1e-5, 200 epochs, on F(I) of
 the training split (features standardised first); the held-out mean log-likelihood is reported and
 the epoch with the best one kept.
 
@@ -49,6 +49,7 @@ class DetectorTraining:
     warmup_iters: int = 300
     eval_every: int = 5
     seed: int = 0
+    photometric: str = "none"
 
 
 @dataclass(frozen=True)
@@ -86,42 +87,80 @@ def _scaled(sample: Sample, cfg: DetectorConfig) -> np.ndarray:
 #: Zoom range of the scale augmentation (log-uniform) and the probability it is applied.
 ZOOM = (0.8, 1.25)
 ZOOM_P = 0.5
-#: An object cut by the crop to less than this fraction of its box is marked ignore.
-CROP_KEEP = 0.5
+#: The photometric augmentations `train_detector` knows: none, or YOLOv4's.
+PHOTOMETRIC = ("none", "yolov4")
+#: YOLOv4's colour jitter, from its training configuration (darknet `yolov4.cfg`: hue=.1,
+#: saturation=1.5, exposure=1.5): the hue shifted by up to ±0.1 of a turn, saturation and value
+#: each scaled by a factor log-uniform in [1/1.5, 1.5] (darknet's `rand_scale`), applied to every
+#: training image.
+HSV_JITTER = (0.1, 1.5, 1.5)
+#: darknet's `blur` option, as YOLOv4 configurations use it: a Gaussian blur (sigma uniform in
+#: BLUR_SIGMA pixels at the working size) on this fraction of the images.
+BLUR_P = 0.1
+BLUR_SIGMA = (0.5, 1.5)
 
 
-def zoom_crop(image: torch.Tensor, boxes: np.ndarray, ignore: np.ndarray, zoom: float,
-              offset: tuple[float, float]) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
-    """Scale `image` (C, H, W, uint8) by `zoom` (bilinear), then crop (zoom > 1) or pad with
-    black (zoom < 1) back to H×W, the window placed by `offset` in [0, 1]² of the free range.
-    Boxes (xyxy, pixels) follow and are clipped; a box left with less than CROP_KEEP of its area
-    inside the frame becomes ignore (it is neither a positive nor a negative)."""
-    c, h, w = image.shape
-    nh, nw = max(1, round(h * zoom)), max(1, round(w * zoom))
-    big = torch.nn.functional.interpolate(image[None].float(), size=(nh, nw), mode="bilinear",
-                                          align_corners=False)[0]
-    out = torch.zeros((c, h, w), dtype=torch.float32)
-    # placement of the scaled image in the output frame: dx, dy (negative = cropped)
-    dx = round(offset[0] * (w - nw)) if nw != w else 0
-    dy = round(offset[1] * (h - nh)) if nh != h else 0
-    sx0, sy0 = max(0, -dx), max(0, -dy)
-    tx0, ty0 = max(0, dx), max(0, dy)
-    cw, ch = min(nw - sx0, w - tx0), min(nh - sy0, h - ty0)
-    out[:, ty0:ty0 + ch, tx0:tx0 + cw] = big[:, sy0:sy0 + ch, sx0:sx0 + cw]
-    sxf, syf = nw / w, nh / h
-    b = boxes.astype(np.float64) * np.array([sxf, syf, sxf, syf]) + np.array([dx, dy, dx, dy])
-    area = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
-    cb = b.copy()
-    cb[:, [0, 2]] = cb[:, [0, 2]].clip(0, w)
-    cb[:, [1, 3]] = cb[:, [1, 3]].clip(0, h)
-    inside = np.clip(cb[:, 2] - cb[:, 0], 0, None) * np.clip(cb[:, 3] - cb[:, 1], 0, None)
-    frac = np.where(area > 0, inside / np.maximum(area, 1e-9), 0.0)
-    ign = ignore.astype(bool) | (frac < CROP_KEEP)
-    return out.round().clamp(0, 255).to(torch.uint8), cb.astype(np.float32), ign
+def rgb_to_hsv(x: torch.Tensor) -> torch.Tensor:
+    """(..., 3, H, W) RGB in [0, 1] to HSV, hue in turns [0, 1) (the hexcone model, as darknet
+    and colour-science's RGB_to_HSV define it; tested against the latter). Written in torch, on
+    whole batches, because colour-science's conversion costs ~0.2 s per 320×240 image, more than
+    a training step."""
+    r, g, b = x.unbind(-3)
+    v = x.amax(-3)
+    c = v - x.amin(-3)
+    safe = torch.where(c > 0, c, torch.ones_like(c))
+    h = torch.where(v == r, ((g - b) / safe) % 6.0,
+                    torch.where(v == g, (b - r) / safe + 2.0, (r - g) / safe + 4.0))
+    h = torch.where(c > 0, h / 6.0, torch.zeros_like(h))
+    s = torch.where(v > 0, c / torch.where(v > 0, v, torch.ones_like(v)), torch.zeros_like(v))
+    return torch.stack([h, s, v], -3)
+
+
+def hsv_to_rgb(hsv: torch.Tensor) -> torch.Tensor:
+    """The inverse of `rgb_to_hsv`."""
+    h, s, v = (t.unsqueeze(-3) for t in hsv.unbind(-3))
+    n = torch.tensor([5.0, 3.0, 1.0], dtype=hsv.dtype).view(3, 1, 1)
+    k = (n + h * 6.0) % 6.0
+    return v - v * s * torch.clamp(torch.minimum(k, 4.0 - k), 0.0, 1.0)
+
+
+def _blur(img: torch.Tensor, sigma: float) -> torch.Tensor:
+    """(3, H, W) blurred by a separable Gaussian of `sigma` pixels (edges replicated)."""
+    r = max(1, math.ceil(3 * sigma))
+    t = torch.arange(-r, r + 1, dtype=torch.float32)
+    k = torch.exp(-0.5 * (t / sigma) ** 2)
+    k = k / k.sum()
+    x = img[:, None]   # (3, 1, H, W): each channel alone
+    x = torch.nn.functional.conv2d(torch.nn.functional.pad(x, (r, r, 0, 0), mode="replicate"),
+                                   k.view(1, 1, 1, -1))
+    x = torch.nn.functional.conv2d(torch.nn.functional.pad(x, (0, 0, r, r), mode="replicate"),
+                                   k.view(1, 1, -1, 1))
+    return x[:, 0]
+
+
+def yolov4_photometric(x: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
+    """A batch (N, 3, H, W, float in [0, 1]) jittered as YOLOv4 trains, each image with its own
+    draws: hue, saturation and value in HSV (HSV_JITTER), then, with probability BLUR_P, a
+    Gaussian blur."""
+    n = x.shape[0]
+    dh, ds, dv = HSV_JITTER
+    draws = [(rng.uniform(-dh, dh), math.exp(rng.uniform(-math.log(ds), math.log(ds))),
+              math.exp(rng.uniform(-math.log(dv), math.log(dv))),
+              rng.uniform(*BLUR_SIGMA) if rng.random() < BLUR_P else 0.0) for _ in range(n)]
+    f = torch.tensor([d[:3] for d in draws], dtype=x.dtype).view(n, 3, 1, 1)
+    hsv = rgb_to_hsv(x)
+    hsv = torch.stack([(hsv[:, 0] + f[:, 0]) % 1.0, (hsv[:, 1] * f[:, 1]).clamp(0.0, 1.0),
+                       (hsv[:, 2] * f[:, 2]).clamp(0.0, 1.0)], 1)
+    out = hsv_to_rgb(hsv)
+    for i, d in enumerate(draws):
+        if d[3] > 0.0:
+            out[i] = _blur(out[i], d[3])
+    return out.clamp_(0.0, 1.0)
 
 
 def _batch(samples: list[Sample], cfg: DetectorConfig, rng: np.random.Generator | None,
-           device: torch.device) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+           device: torch.device, photometric: str = "none"
+           ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     images = load_images(samples)
     w, h = cfg.input_size
     out_hw = (h // STRIDE, w // STRIDE)
@@ -139,7 +178,10 @@ def _batch(samples: list[Sample], cfg: DetectorConfig, rng: np.random.Generator 
                                              (float(rng.random()), float(rng.random())))
             boxes = b / sx
         targets.append(build_targets(boxes, s.labels, ignore, len(cfg.classes), out_hw))
-    x = images.to(device).float().div_(255.0)
+    x = images.float().div_(255.0)
+    if rng is not None and photometric == "yolov4":
+        x = yolov4_photometric(x, rng)
+    x = x.to(device)
     if x.shape[-2:] != (h, w):
         x = torch.nn.functional.interpolate(x, size=(h, w), mode="area")
     return x, collate(targets, device)
@@ -177,13 +219,15 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
                    batch_size: int = 16, lr: float = 2e-3, seed: int = 0, tiny: bool = False,
                    device: str = "cpu", threads: int | None = None, eval_every: int = 5,
                    also_train: tuple[Path, ...] = (), init: Path | None = None,
-                   log: Log = print) -> dict[str, Any]:
+                   photometric: str = "none", log: Log = print) -> dict[str, Any]:
     """Train the detector on `data_dir`; write detector.pt and its manifest entry to `out_dir`
     (default assets/models). Returns the manifest entry.
 
     `also_train`: more data sets whose *training* splits are added (the validation split, and so
     the reported mAP, stays `data_dir`'s). `init`: detector weights to start from (fine-tuning;
     loaded through the manifest check of `load_detector`)."""
+    if photometric not in PHOTOMETRIC:
+        raise UserError(f"unknown --photometric {photometric!r}", f"choose one of {', '.join(PHOTOMETRIC)}")
     out, dev = _setup(out_dir, tiny, threads, device)
     data_dir = Path(data_dir)
     data = _data_entry(data_dir)
@@ -196,7 +240,7 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
     if tiny:
         epochs, batch_size, eval_every = 1, 4, 1
     tc = DetectorTraining(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, eval_every=eval_every,
-                          warmup_iters=min(300, max(1, epochs * len(train) // batch_size // 10)))
+                          photometric=photometric, warmup_iters=min(300, max(1, epochs * len(train) // batch_size // 10)))
     seed_torch_global(seed)
     cfg = DetectorConfig()
     model = CenterNetDetector(cfg)
@@ -227,7 +271,7 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
         run = 0.0
         for b in bar:
             chunk = [train[j] for j in order[b * batch_size:(b + 1) * batch_size]]
-            x, tgt = _batch(chunk, cfg, rng, dev)
+            x, tgt = _batch(chunk, cfg, rng, dev, tc.photometric)
             for g in opt.param_groups:
                 g["lr"] = _lr_at(it, total, lr, tc.warmup_iters)
             raw, _ = model(x)
@@ -253,6 +297,7 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
                f"--lr {lr} --seed {seed}" + (" --tiny" if tiny else "")
                + "".join(f" --also-train {d}" for d in also_train)
                + (f" --init {init}" if init is not None else "")
+               + (f" --photometric {photometric}" if photometric != "none" else "")
                + (f" --out {out_dir}" if out_dir is not None else ""))
     entry = {"command": command, "config": cfg.to_dict(), "training": {**tc.__dict__, "device": device,
              "train_images": len(train), "val_images": len(val), "seconds": round(time.time() - t0, 1),
@@ -305,6 +350,8 @@ def train_flow(data_dir: Path, out_dir: Path | None = None, *, detector_path: Pa
     training distribution); the held-out log-likelihood stays that of `data_dir`'s validation split."""
     from glowsim.perception.weights import load_detector
 
+    if photometric not in PHOTOMETRIC:
+        raise UserError(f"unknown --photometric {photometric!r}", f"choose one of {', '.join(PHOTOMETRIC)}")
     out, dev = _setup(out_dir, tiny, threads, device)
     data_dir = Path(data_dir)
     data = _data_entry(data_dir)

@@ -203,6 +203,8 @@ class FamilyScene:
     objects: tuple[SceneObject, ...]
     distractors: tuple[Distractor, ...]
     lamp: Lamp | None
+    #: The kind of lighting (the ``general`` variant's GENERAL_KINDS; else the variant's name).
+    lighting: str = ""
 
     @property
     def member(self) -> FamilyMember:

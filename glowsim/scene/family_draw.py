@@ -21,7 +21,7 @@ from glowsim.scene.family_desc import (Bitmap, Blend, CeilingLight, Checkerboard
                                        Plastic, Pose, RoughPlastic, Room, SceneObject, Table, Wall)
 from glowsim.scene.layout import Item, LayoutStyle, Placement, place_items
 
-VARIANTS: tuple[str, ...] = ("train", "ood", "dim", "lamp")
+VARIANTS: tuple[str, ...] = ("train", "ood", "dim", "lamp", "general")
 DISTRACTORS: tuple[str, ...] = ("plate", "wooden_block", "marker_card")
 
 # Irradiance at the table centre from the ceiling light, in the renderer's units (the benchmark
@@ -47,6 +47,26 @@ LAMP_MESH = "lamp_tube"
 #: Room-light range (irradiance at the table centre) of each variant.
 _ROOM_RANGE = {"train": ROOM_IRRADIANCE, "ood": ROOM_IRRADIANCE, "dim": DIM_IRRADIANCE,
                "lamp": LAMP_ROOM_IRRADIANCE}
+
+# ------------------------------------------------------------------ the general (COCO-like) family
+#: The ``general`` variant's kinds of lighting and their probabilities (docs/perception.md, "The
+#: training distribution"): a normally lit room; a window beside the table (a large bright
+#: rectangle low on one side, daylight); a tube lamp among the clutter in a lit room; a dim room;
+#: and, rare as in COCO, the benchmark's kind of condition: a bright lamp among the clutter of an
+#: otherwise dark room.
+GENERAL_KINDS: tuple[tuple[str, float], ...] = (
+    ("room", 0.46), ("window", 0.16), ("lamp_lit", 0.15), ("dim", 0.20), ("lamp_dark", 0.03))
+#: The rule for the benchmark's condition, as a number: an emitter in view whose luminance times
+#: pi (a white surface's exitance under it) is at least SEVERE_CONTRAST times the room's
+#: irradiance on the table (the benchmark scene: ~1e4; a lamp in a lit room: <= ~30).
+SEVERE_CONTRAST = 100.0
+#: At most this fraction of the ``general`` family is severe (enforced by tests/scene/test_general.py).
+SEVERE_MAX_FRACTION = 0.05
+#: Room light (irradiance at the table centre) of the general family's dark rooms with a lamp.
+DARK_ROOM_IRRADIANCE = (0.05, 1.0)
+#: The window: irradiance it gives the table centre, and its colour temperatures (daylight).
+WINDOW_IRRADIANCE = (60.0, 400.0)
+DAYLIGHT_KELVIN = (5000.0, 6500.0)
 
 
 # --------------------------------------------------------------------------------------- colours
@@ -189,6 +209,14 @@ def _table_material(rng: np.random.Generator, ood: bool, half: tuple[float, floa
     return Diffuse(hsv(u(), 0.75 + 0.2 * u(), 0.3 + 0.5 * u()))  # saturated colour
 
 
+def _plain_table_material(rng: np.random.Generator) -> Material:
+    """A laminate or painted table top (the ``general`` family's tables beside a lamp)."""
+    u = rng.random
+    if u() < 0.6:
+        return RoughPlastic(hsv(0.08 + 0.05 * u(), 0.25 * u(), 0.25 + 0.6 * u()), 0.2 + 0.5 * u())
+    return Diffuse(hsv(u(), 0.15 + 0.3 * u(), 0.2 + 0.5 * u()))
+
+
 # ---------------------------------------------------------------------------------- room, lights
 def _lights(rng: np.random.Generator, ood: bool, irradiance: tuple[float, float]
             ) -> tuple[float, tuple[CeilingLight, ...]]:
@@ -224,6 +252,41 @@ def _lights(rng: np.random.Generator, ood: bool, irradiance: tuple[float, float]
             width=w, depth=d, origin=(ox, oy, h), radiance=_colour(color * radiance)))
     ambient = target_e * (0.03 + 0.12 * u()) / math.pi
     return ambient, tuple(lights)
+
+
+def _general_kind(rng: np.random.Generator) -> str:
+    """The lighting kind of a ``general`` member (GENERAL_KINDS), its first draw."""
+    u, acc = rng.random(), 0.0
+    for name, p in GENERAL_KINDS:
+        acc += p
+        if u < acc:
+            return name
+    return GENERAL_KINDS[-1][0]
+
+
+def _window(rng: np.random.Generator) -> tuple[float, tuple[CeilingLight, ...]]:
+    """A window beside the table: a 0.8-1.6 x 0.6-1.2 m daylight rectangle 1.0-1.6 m from the
+    table centre on one side, its centre 0.3-1.0 m above the table, facing the table centre;
+    irradiance at the centre log-uniform in WINDOW_IRRADIANCE; a weak ceiling-free ambient."""
+    u = rng.random
+    target_e = _log_uniform(rng, *WINDOW_IRRADIANCE)
+    w, d = 0.8 + 0.8 * u(), 0.6 + 0.6 * u()
+    a, r, h = 2 * math.pi * u(), 1.0 + 0.6 * u(), 0.3 + 0.7 * u()
+    ox, oy = r * math.cos(a), r * math.sin(a)
+    dist2 = ox * ox + oy * oy + h * h
+    cos_t = h / math.sqrt(dist2)   # the light falls on the table at this cosine
+    radiance = target_e * dist2 / (w * d * cos_t)
+    lo, hi = DAYLIGHT_KELVIN
+    color = np.array(kelvin_tint(lo + (hi - lo) * u()))
+    light = CeilingLight(shape_id="window", radiance_name="window_radiance", width=w, depth=d,
+                         origin=(ox, oy, h), radiance=_colour(color * radiance))
+    ambient = target_e * (0.05 + 0.15 * u()) / math.pi
+    return ambient, (light,)
+
+
+#: Room-light range of each lighting kind of the ``general`` family (the window has its own).
+_GENERAL_ROOM = {"room": ROOM_IRRADIANCE, "lamp_lit": ROOM_IRRADIANCE, "dim": DIM_IRRADIANCE,
+                 "lamp_dark": DARK_ROOM_IRRADIANCE}
 
 
 def _walls(rng: np.random.Generator) -> tuple[Wall, ...]:
@@ -274,6 +337,7 @@ def draw_family_scene(seed: int, variant: str, classes: tuple[str, ...] = DEFAUL
     """Member ``seed`` of ``variant`` (validated by the caller) and its placed footprints."""
     ood = variant == "ood"
     rng = family_generator(seed, variant)
+    lighting = _general_kind(rng) if variant == "general" else variant   # general only: first draw
 
     names = _choose_objects(rng, classes, ood)
     counts: dict[str, int] = {}
@@ -287,14 +351,20 @@ def draw_family_scene(seed: int, variant: str, classes: tuple[str, ...] = DEFAUL
         kind = DISTRACTORS[int(rng.integers(len(DISTRACTORS)))]
         dcount[kind] = dcount.get(kind, 0) + 1
         items.append((f"distractor_{kind}_{dcount[kind]}", kind, None))
-    if variant == "lamp":   # placed with the clutter, so it lies among (and lights) the objects
+    if lighting in ("lamp", "lamp_lit", "lamp_dark"):   # among the clutter: it lights the objects
         items.append((LAMP_ID, LAMP_MESH, None))
 
     table_half = (0.5 + 0.3 * rng.random(), 0.35 + 0.15 * rng.random())
     style = _layout_style(rng, ood)
     placed = place_items(rng, items, table_half, style)
-    table = Table(table_half, _table_material(rng, ood, table_half))
-    ambient, lights = _lights(rng, ood, _ROOM_RANGE[variant])
+    if lighting in ("lamp_lit", "lamp_dark"):   # never the benchmark's table: no wood with a lamp
+        table = Table(table_half, _plain_table_material(rng))
+    else:
+        table = Table(table_half, _table_material(rng, ood, table_half))
+    if lighting == "window":
+        ambient, lights = _window(rng)
+    else:
+        ambient, lights = _lights(rng, ood, _GENERAL_ROOM.get(lighting) or _ROOM_RANGE[variant])
     walls = _walls(rng) if ood else ()
 
     # materials in XML order (the placements' order): objects, distractors, the lamp
@@ -308,7 +378,43 @@ def draw_family_scene(seed: int, variant: str, classes: tuple[str, ...] = DEFAUL
         else:
             distractors.append(Distractor(p.shape_id, p.mesh, _pose(p),
                                           _distractor_material(p.mesh, rng)))
-    scene = FamilyScene(seed=int(seed), variant=variant, layout=style.name,
+    scene = FamilyScene(seed=int(seed), variant=variant, layout=style.name, lighting=lighting,
                         room=Room(ambient, walls), lights=lights, table=table,
                         objects=tuple(objects), distractors=tuple(distractors), lamp=lamp)
     return scene, tuple(placed)
+
+
+# ------------------------------------------------------------------- the benchmark's condition
+def luminance(c: Colour) -> float:
+    """Rec. 709 luminance of a linear RGB triple."""
+    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+
+
+def table_irradiance(scene: FamilyScene) -> float:
+    """The room's irradiance (luminance units) at the table centre: each rectangular light as a
+    small source, E = Y(L) w d cos(theta) / d^2 (it faces the centre; theta from the table's
+    normal), plus the constant ambient's pi L. A lamp lying on the table is not counted: it
+    shines up, not onto the table."""
+    e = math.pi * scene.room.ambient
+    for light in scene.lights:
+        x, y, h = light.origin
+        d2 = x * x + y * y + h * h
+        e += luminance(light.radiance) * light.width * light.depth * (h / math.sqrt(d2)) / d2
+    return e
+
+
+def emitter_contrast(scene: FamilyScene) -> float:
+    """pi x the luminance of the brightest emitter that can be in the camera's view (a lamp on
+    the table, a window; not a ceiling light above a camera looking down), over the room's
+    irradiance on the table (``table_irradiance``): 0 without one. The benchmark's condition is a
+    value >= SEVERE_CONTRAST (its own scene: ~1e4)."""
+    radiances = [scene.lamp.radiance] if scene.lamp is not None else []
+    radiances += [light.radiance for light in scene.lights if light.shape_id == "window"]
+    if not radiances:
+        return 0.0
+    return math.pi * max(luminance(r) for r in radiances) / table_irradiance(scene)
+
+
+def is_severe(scene: FamilyScene) -> bool:
+    """The benchmark's kind of condition: a bright emitter in view in an otherwise dark room."""
+    return emitter_contrast(scene) >= SEVERE_CONTRAST

@@ -1,0 +1,103 @@
+"""The ``general`` family (the shipped weights' training distribution) and its rule for the
+benchmark's condition (docs/perception.md, "The training distribution")."""
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import pytest
+
+from glowsim.perception.data import DataConfig, lighting_counts, scene_seeds
+from glowsim.scene.family import family_scene, family_scene_xml
+from glowsim.scene.family_desc import Bitmap, Blend, Diffuse, FamilyScene, Room, RoughPlastic
+from glowsim.scene.family_draw import (GENERAL_KINDS, SEVERE_CONTRAST, SEVERE_MAX_FRACTION,
+                                       emitter_contrast, is_severe, luminance, table_irradiance)
+
+N = 240
+
+
+@pytest.fixture(scope="module")
+def members() -> list[FamilyScene]:
+    return [family_scene(s, "general") for s in range(N)]
+
+
+def _textures(m) -> set[str]:
+    if isinstance(m, Bitmap):
+        return {m.texture}
+    if isinstance(m, Blend):
+        return _textures(m.first) | _textures(m.second)
+    refl = getattr(m, "reflectance", None)
+    return _textures(refl) if refl is not None else set()
+
+
+def test_kinds_follow_their_probabilities(members):
+    counts = Counter(m.lighting for m in members)
+    assert set(counts) == {k for k, _ in GENERAL_KINDS}
+    for kind, p in GENERAL_KINDS:   # 4 binomial standard deviations
+        assert abs(counts[kind] - p * N) <= 4 * math.sqrt(N * p * (1 - p)) + 1, (kind, counts)
+
+
+def test_severe_is_exactly_the_dark_room_with_a_lamp(members):
+    for m in members:
+        assert is_severe(m) == (m.lighting == "lamp_dark"), (m.seed, m.lighting, emitter_contrast(m))
+        if m.lighting in ("room", "dim"):
+            assert emitter_contrast(m) == 0.0 and m.lamp is None
+        if m.lighting in ("lamp_lit", "window"):
+            assert 0.0 < emitter_contrast(m) < SEVERE_CONTRAST
+
+
+def test_never_the_benchmark_lamp_or_table(members):
+    for m in members:
+        xml = family_scene_xml(m.seed, "general")
+        assert "lamp_housing" not in xml and "lamp_diffuser" not in xml
+        if m.lamp is not None:    # a lamp never lies on a wooden table, as the benchmark's does
+            assert "table_wood" not in _textures(m.table.material)
+            assert m.lamp.mesh == "lamp_tube"
+    windows = [m for m in members if m.lighting == "window"]
+    assert windows and all(len(m.lights) == 1 and m.lights[0].shape_id == "window" for m in windows)
+    assert all('id="window"' in family_scene_xml(m.seed, "general") for m in windows[:5])
+
+
+def test_the_benchmark_scene_is_severe_by_the_rule():
+    """The rule's number applied to the benchmark scene's own defaults (lamp radiance
+    515.8, 111.3, 131.2; ambient 0.02): ~1e4, far above the threshold."""
+    bench = FamilyScene(seed=0, variant="x", layout="x", room=Room(0.02, ()), lights=(),
+                        table=None, objects=(), distractors=(), lamp=None)
+    e = table_irradiance(bench)
+    assert e == pytest.approx(math.pi * 0.02)
+    assert math.pi * luminance((515.8, 111.3, 131.2)) / e > 50 * SEVERE_CONTRAST
+
+
+@pytest.mark.parametrize("images,seed", [(4000, 4), (160, 7)])
+def test_every_data_set_keeps_the_rule(images, seed):
+    """A data set's scenes never hold more than SEVERE_MAX_FRACTION severe members, for any seed
+    and size (redraws beyond the cap), and the cap changes nothing when it is not reached."""
+    cfg = DataConfig(images=images, seed=seed, family_variant="general")
+    seeds = scene_seeds(cfg)
+    assert len(seeds) == cfg.scenes and len(set(seeds)) == len(seeds)
+    severe = sum(is_severe(family_scene(s, "general")) for s in seeds)
+    assert severe <= math.floor(SEVERE_MAX_FRACTION * cfg.scenes)
+    train = scene_seeds(DataConfig(images=images, seed=seed, family_variant="train"))
+    unchanged = sum(a == b for a, b in zip(seeds, train))
+    assert unchanged >= cfg.scenes - severe - 3 * math.sqrt(cfg.scenes)
+
+
+def test_a_cap_of_zero_redraws_every_severe_member():
+    cfg = DataConfig(images=8 * 19, seed=1, views_per_scene=8, family_variant="general")
+    assert math.floor(SEVERE_MAX_FRACTION * cfg.scenes) == 0
+    assert not any(is_severe(family_scene(s, "general")) for s in scene_seeds(cfg))
+
+
+def test_lighting_counts():
+    recs = [{"lighting": "room", "emitter_contrast": 0.0}] * 3 + \
+           [{"lighting": "lamp_dark", "emitter_contrast": 900.0}]
+    c = lighting_counts(recs)
+    assert c["images"] == {"lamp_dark": 1, "room": 3}
+    assert c["severe_images"] == 1 and c["severe_fraction"] == 0.25
+
+
+def test_other_variants_have_no_window_and_keep_their_lighting():
+    for variant in ("train", "dim", "lamp", "ood"):
+        m = family_scene(3, variant)
+        assert m.lighting == variant
+        assert all(light.shape_id != "window" for light in m.lights)
