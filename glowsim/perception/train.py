@@ -4,7 +4,8 @@ The detector: CenterNet loss, AdamW with a linear warm-up and cosine decay, geom
 — horizontal flips and a random zoom with crop or pad (`zoom_crop`, as CenterNet trains) — and,
 with `photometric="yolov4"`, the photometric augmentation YOLOv4 trains with (`yolov4_photometric`:
 darknet's hue/saturation/exposure jitter, and a random blur), pycocotools mAP on the validation
-split every few epochs, the best checkpoint kept. The flow: as in the paper, Adam lr 1e-4, weight decay 1e-5, 200 epochs, on F(I) of
+split every few epochs, the best checkpoint kept. The flow: as in the paper, Adam lr 1e-4,
+weight decay 1e-5, 200 epochs, on F(I) of
 the training split (features standardised first); the held-out mean log-likelihood is reported and
 the epoch with the best one kept.
 
@@ -87,6 +88,8 @@ def _scaled(sample: Sample, cfg: DetectorConfig) -> np.ndarray:
 #: Zoom range of the scale augmentation (log-uniform) and the probability it is applied.
 ZOOM = (0.8, 1.25)
 ZOOM_P = 0.5
+#: An object cut by the crop to less than this fraction of its box is marked ignore.
+CROP_KEEP = 0.5
 #: The photometric augmentations `train_detector` knows: none, or YOLOv4's.
 PHOTOMETRIC = ("none", "yolov4")
 #: YOLOv4's colour jitter, from its training configuration (darknet `yolov4.cfg`: hue=.1,
@@ -156,6 +159,36 @@ def yolov4_photometric(x: torch.Tensor, rng: np.random.Generator) -> torch.Tenso
         if d[3] > 0.0:
             out[i] = _blur(out[i], d[3])
     return out.clamp_(0.0, 1.0)
+
+
+def zoom_crop(image: torch.Tensor, boxes: np.ndarray, ignore: np.ndarray, zoom: float,
+              offset: tuple[float, float]) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
+    """Scale `image` (C, H, W, uint8) by `zoom` (bilinear), then crop (zoom > 1) or pad with
+    black (zoom < 1) back to H×W, the window placed by `offset` in [0, 1]² of the free range.
+    Boxes (xyxy, pixels) follow and are clipped; a box left with less than CROP_KEEP of its area
+    inside the frame becomes ignore (it is neither a positive nor a negative)."""
+    c, h, w = image.shape
+    nh, nw = max(1, round(h * zoom)), max(1, round(w * zoom))
+    big = torch.nn.functional.interpolate(image[None].float(), size=(nh, nw), mode="bilinear",
+                                          align_corners=False)[0]
+    out = torch.zeros((c, h, w), dtype=torch.float32)
+    # placement of the scaled image in the output frame: dx, dy (negative = cropped)
+    dx = round(offset[0] * (w - nw)) if nw != w else 0
+    dy = round(offset[1] * (h - nh)) if nh != h else 0
+    sx0, sy0 = max(0, -dx), max(0, -dy)
+    tx0, ty0 = max(0, dx), max(0, dy)
+    cw, ch = min(nw - sx0, w - tx0), min(nh - sy0, h - ty0)
+    out[:, ty0:ty0 + ch, tx0:tx0 + cw] = big[:, sy0:sy0 + ch, sx0:sx0 + cw]
+    sxf, syf = nw / w, nh / h
+    b = boxes.astype(np.float64) * np.array([sxf, syf, sxf, syf]) + np.array([dx, dy, dx, dy])
+    area = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
+    cb = b.copy()
+    cb[:, [0, 2]] = cb[:, [0, 2]].clip(0, w)
+    cb[:, [1, 3]] = cb[:, [1, 3]].clip(0, h)
+    inside = np.clip(cb[:, 2] - cb[:, 0], 0, None) * np.clip(cb[:, 3] - cb[:, 1], 0, None)
+    frac = np.where(area > 0, inside / np.maximum(area, 1e-9), 0.0)
+    ign = ignore.astype(bool) | (frac < CROP_KEEP)
+    return out.round().clamp(0, 255).to(torch.uint8), cb.astype(np.float32), ign
 
 
 def _batch(samples: list[Sample], cfg: DetectorConfig, rng: np.random.Generator | None,
