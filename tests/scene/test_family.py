@@ -24,7 +24,7 @@ from glowsim.scene.family_draw import draw_family_scene
 from glowsim.scene.family_xml import family_xml
 
 BENCH = SCENES_DIR / "tabletop_backlit.xml"
-VARIANTS = ("train", "ood", "dim", "lamp")
+VARIANTS = ("train", "ood", "dim", "lamp", "general")
 
 
 # ------------------------------------------------------------------------------------ helpers
@@ -82,7 +82,8 @@ def _fresh_xml(seed, variant="train"):
 PINNED = {"train": "9c342fa4c4885a7cfa4ff5a736057ef29792357e840bd7e74ccfa49ca9fc0a8e",
           "ood": "3777739e2a9beae3b9aba6f81a34341e40a45a94432146dccd65df63e446d254",
           "dim": "140182fe0dd8c8b83e820cd0226687d91d57436579511b34203da673b2ceccdd",
-          "lamp": "bef0102d28c67140ea80db9b34fd2c321890e3acb8158369fa52b0c4816c9da7"}
+          "lamp": "bef0102d28c67140ea80db9b34fd2c321890e3acb8158369fa52b0c4816c9da7",
+          "general": "1cdd1ea63a6dccd79edc5a58a5c7903e4173b565d5df47d45ab3705a9cd59a76"}
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
