@@ -275,8 +275,17 @@ def strategies_cmd() -> None:
               help="scene XML instead of the protocol's (default: scenes/tabletop_backlit.xml)")
 @click.option("--out", "out", type=click.Path(path_type=Path), default=None,
               help="results folder (default: out/bench/PROTOCOL); an interrupted run resumes")
-@click.option("--jobs", type=int, default=1, show_default=True,
-              help="worker processes over views (same results as --jobs 1)")
+@click.option("--suite", "suite", default=None,
+              help="a suite (benchmarks/suites/NAME/): every scene of it, with a leaderboard; "
+                   "--protocol then names one of its protocols (default: NAME)")
+@click.option("--jobs", type=int, default=None,
+              help="worker processes over views (same results as --jobs 1) [default: 1; with "
+                   "--executor ray, the most actors: default one per CPU of the cluster]")
+@click.option("--executor", type=click.Choice(["local", "ray"]), default="local",
+              show_default=True, help="where items run: this machine, or a Ray cluster")
+@click.option("--address", default=None,
+              help="with --executor ray: the cluster's head (HOST:PORT from `ray start "
+                   "--head`); empty: start a local Ray instance")
 @click.option("--threads", type=int, default=1, show_default=True,
               help="torch threads per worker (part of the run's identity: other bits otherwise)")
 @click.option("--device", default="cpu", show_default=True, help="torch device (cpu, cuda)")
@@ -286,14 +295,16 @@ def strategies_cmd() -> None:
               help="flow weights (default: assets/models/flow.pt)")
 @click.option("--no-progress", is_flag=True, help="no progress bar")
 def bench_cmd(strategy: str | None, protocol: str | None, scene: Path | None, out: Path | None,
-              jobs: int, threads: int, device: str, detector: Path | None, flow: Path | None,
+              suite: str | None, jobs: int | None, executor: str, address: str | None,
+              threads: int, device: str, detector: Path | None, flow: Path | None,
               no_progress: bool) -> None:
-    """Run strategies on every view of a protocol; write results.json, table.md, images, figures."""
+    """Run strategies on every view of a protocol (or of a suite's scenes); write results.json,
+    table.md, images, figures."""
     from glowsim.bench.runner import bench_command
 
     bench_command(strategy=strategy, protocol=protocol, scene=scene, out=out, jobs=jobs,
                   threads=threads, device=device, detector=detector, flow=flow,
-                  progress=not no_progress)
+                  progress=not no_progress, suite=suite, executor=executor, address=address)
 
 
 @cli.command("report")

@@ -17,6 +17,8 @@ from glowsim.bench.run_folder import display_path
 from glowsim.errors import UserError
 
 DEFAULT_SCENE = "scenes/tabletop_backlit.xml"
+#: ``--executor``: where the groups of items run (glowsim.bench.executor, .ray_executor).
+EXECUTORS = ("local", "ray")
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,10 @@ class BenchConfig:
     renders: Path | None = None
     progress: bool = True
     report: bool = True
+    #: Where groups run: ``local`` (this process or ``jobs`` spawned ones) or ``ray`` (actors on
+    #: the cluster at ``address``, a local instance when None; ``jobs`` 0: one per CPU).
+    executor: str = "local"
+    address: str | None = None
 
 
 @dataclass
@@ -97,13 +103,23 @@ def make_config(protocol: Protocol, strategies: Sequence[str] | None = None,
     if out is None:
         suffix = "" if scene is None else f"-{scene_path.stem}"
         out = Path("out") / "bench" / f"{protocol.name}{suffix}"
-    jobs = int(kw.pop("jobs", 1))
+    executor = kw.pop("executor", "local") or "local"
+    if executor not in EXECUTORS:
+        raise UserError(f"--executor {executor!r}: unknown executor",
+                        f"write one of: {', '.join(EXECUTORS)}")
+    given = kw.pop("jobs", None)
     threads = int(kw.pop("threads", 1))
-    if jobs < 1 or threads < 1:
-        raise UserError(f"--jobs and --threads must be >= 1, got {jobs} and {threads}")
+    if (given is not None and int(given) < 1) or threads < 1:
+        raise UserError(f"--jobs and --threads must be >= 1, got {given} and {threads}")
+    jobs = (0 if executor == "ray" else 1) if given is None else int(given)
+    address = kw.pop("address", None) or None
+    if address is not None and executor != "ray":
+        raise UserError(f"--address {address}: an address is for --executor ray",
+                        "add --executor ray, or leave --address out")
     device = check_device(kw.pop("device", "cpu"))
     return BenchConfig(protocol=protocol, scene=scene_path, strategies=names, out=Path(out),
-                       jobs=jobs, threads=threads, device=device, **kw)
+                       jobs=jobs, threads=threads, device=device, executor=executor,
+                       address=address, **kw)
 
 
 def check_device(device: str) -> str:

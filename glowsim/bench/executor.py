@@ -1,5 +1,6 @@
 """Where groups of items run: in the runner's process (``--jobs 1``) or in a pool of spawned
-worker processes (``--jobs N``), under the same torch settings.
+worker processes (``--jobs N``), under the same torch settings; on a Ray cluster
+(``--executor ray``): ``glowsim.bench.ray_executor``, with the same settings.
 
 ``--jobs N`` gives the same bits as ``--jobs 1`` because the groups are the protocol's
 (``glowsim.bench.worker.view_groups``), a group always runs whole in one process, and every
@@ -14,10 +15,10 @@ import signal
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, Sequence
 
-from glowsim.bench.config import BenchConfig, Components, ComponentsFactory
-from glowsim.bench.worker import Group, Worker
+from glowsim.bench.config import Components, ComponentsFactory
+from glowsim.bench.worker import SceneRun, Unit, Worker
 
 
 # ------------------------------------------------------------------------- torch determinism
@@ -47,17 +48,45 @@ def torch_settings(threads: int) -> Iterator[None]:
 
 
 # -------------------------------------------------------------------------- worker processes
-_WORKER: Worker | None = None
+class Workers:
+    """The :class:`Worker` of each scene run in one process, all sharing one set of components
+    (a suite's scenes share the camera and the perception; built once per process)."""
+
+    def __init__(self, runs: Sequence[SceneRun], components: Components,
+                 worker_class: type[Worker] = Worker) -> None:
+        self.runs = list(runs)
+        self.components = components
+        self.worker_class = worker_class
+        self._workers: dict[int, Worker] = {}
+
+    def of(self, index: int) -> Worker:
+        if index not in self._workers:
+            config, render_dir, run_id = self.runs[index]
+            self._workers[index] = self.worker_class(config, Path(render_dir), run_id,
+                                                     self.components)
+        return self._workers[index]
+
+    def run(self, unit: Unit) -> list[dict]:
+        return self.of(unit.run).run_group(*unit.group)
 
 
-def _init_worker(config: BenchConfig, components: ComponentsFactory, render_dir: str,
-                 run_id: str) -> None:
-    global _WORKER
+_WORKERS: Workers | None = None
+
+
+def prepare_process(threads: int) -> None:
+    """A process that computes groups: ``threads`` OpenMP and torch threads, deterministic
+    algorithms (the same in a pool worker and a Ray actor, so the bits are the same)."""
+    os.environ.setdefault("OMP_NUM_THREADS", str(threads))
+    fix_torch(threads)
+
+
+def _init_worker(runs: Sequence[SceneRun], components: ComponentsFactory) -> None:
+    global _WORKERS
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and stops us
-    os.environ.setdefault("OMP_NUM_THREADS", str(config.threads))
-    fix_torch(config.threads)
+    config = runs[0].config
+    prepare_process(config.threads)
     _watch_parent(os.getppid())
-    _WORKER = Worker(config, Path(render_dir), run_id, components(config))
+    _WORKERS = Workers(runs, components(config))
 
 
 def _watch_parent(parent: int) -> None:
@@ -74,46 +103,58 @@ def _watch_parent(parent: int) -> None:
     threading.Thread(target=watch, name="glowsim-parent-watch", daemon=True).start()
 
 
-def _run_in_worker(group: Group) -> Group:
-    assert _WORKER is not None
-    _WORKER.run_group(*group)
-    return group
+def _run_in_worker(unit: Unit) -> Unit:
+    assert _WORKERS is not None
+    _WORKERS.run(unit)
+    return unit
 
 
 # ----------------------------------------------------------------------------------- the run
-def run_groups(config: BenchConfig, render_dir: Path, run_id: str, components: Components,
-               factory: ComponentsFactory, todo: list[Group], total: int) -> None:
-    """Compute the ``todo`` groups, with a progress bar over the ``total`` items. One job (or one
-    group) runs here with ``components``; more start ``config.jobs`` spawned workers, each
-    building its own with ``factory``. Ctrl-C or an error stops the workers; finished groups
-    stay on disk for the next run to reuse."""
+def progress_bar(runs: Sequence[SceneRun], todo: Sequence[Unit], total: int):
+    """One bar over the ``total`` items of all the runs (those done before start it), and the
+    function that advances it by a finished unit."""
     from tqdm import tqdm
 
-    if not todo:
-        return
-    left = sum(len(g.write) for g in todo)
+    left = sum(len(u.group.write) for u in todo)
+    config = runs[0].config
     bar = tqdm(total=total, initial=total - left, desc="bench", unit="item",
                disable=not config.progress, dynamic_ncols=True)
+    several = len(runs) > 1
 
-    def done(group: Group) -> None:
-        bar.set_postfix_str(f"{group.strategy} views {group.views[0]}-{group.views[-1]}")
-        bar.update(len(group.write))
+    def done(unit: Unit) -> None:
+        g = unit.group
+        where = f"{runs[unit.run].config.scene.stem} " if several else ""
+        bar.set_postfix_str(f"{where}{g.strategy} views {g.views[0]}-{g.views[-1]}")
+        bar.update(len(g.write))
 
+    return bar, done
+
+
+def run_units(runs: Sequence[SceneRun], components: Components, factory: ComponentsFactory,
+              todo: list[Unit], total: int) -> None:
+    """Compute the ``todo`` units in this process or a pool of spawned processes, with one
+    progress bar over the ``total`` items. One job (or one unit) runs here with ``components``;
+    more start ``config.jobs`` spawned workers, each building its own with ``factory``. Ctrl-C or
+    an error stops the workers; finished groups stay on disk for the next run to reuse."""
+    if not todo:
+        return
+    config = runs[0].config
+    bar, done = progress_bar(runs, todo, total)
     try:
         if config.jobs == 1 or len(todo) == 1:
             with torch_settings(config.threads):
-                worker = Worker(config, render_dir, run_id, components)
-                for group in todo:
-                    worker.run_group(*group)
-                    done(group)
+                workers = Workers(runs, components)
+                for unit in todo:
+                    workers.run(unit)
+                    done(unit)
             return
         from multiprocessing import get_context
 
         pool = get_context("spawn").Pool(min(config.jobs, len(todo)), initializer=_init_worker,
-                                         initargs=(config, factory, str(render_dir), run_id))
+                                         initargs=(list(runs), factory))
         try:
-            for group in pool.imap_unordered(_run_in_worker, todo):
-                done(group)
+            for unit in pool.imap_unordered(_run_in_worker, todo):
+                done(unit)
             pool.close()
         except BaseException:
             pool.terminate()     # Ctrl-C or an error: stop the workers; finished groups stay
@@ -122,3 +163,4 @@ def run_groups(config: BenchConfig, render_dir: Path, run_id: str, components: C
             pool.join()
     finally:
         bar.close()
+

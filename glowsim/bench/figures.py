@@ -294,3 +294,41 @@ def _read_gradient(path: Path, gmax: float) -> np.ndarray | None:
 
 def _save_plot(fig: Any, dest: Path) -> Path:
     return save_image(plot_image(fig), dest)
+
+
+# --------------------------------------------------------------------------------- suites
+HEATMAP_FILE = "heatmap.png"
+
+
+def suite_figures(folder: Path | str, results: dict[str, Any]) -> list[Path]:
+    """The figures of a suite (``figures/heatmap.png``); returns the paths written."""
+    if not results["leaderboard"] or not results["scene_order"]:
+        return []
+    return [_save_plot(heatmap_plot(results), Path(folder) / "figures" / HEATMAP_FILE)]
+
+
+def heatmap_plot(results: dict[str, Any]):
+    """Recall of each strategy (rows, in leaderboard order) on each scene (columns), and its mean
+    over the scenes (last column), as a heat map with the values written in the cells."""
+    board = results["leaderboard"]
+    scenes = list(results["scene_order"])
+    rows = [[e["recall_per_scene"][s] for s in scenes] + [e["mean_recall"]] for e in board]
+    data = np.asarray(rows, dtype=float)
+    labels = [f"{e['rank'] if e['rank'] is not None else '–'}. {e['strategy']}"
+              + (" (upper bound)" if e["upper_bound"] else "") for e in board]
+    fig = new_plot(max(6.0, 2.2 + 1.25 * (len(scenes) + 1)), max(3.0, 1.6 + 0.5 * len(board)),
+                   layout="constrained")
+    ax = fig.add_subplot()
+    im = ax.imshow(data, cmap="viridis", vmin=0.0, vmax=max(1e-9, float(data.max()), 0.5),
+                   aspect="auto")
+    ax.set_xticks(np.arange(len(scenes) + 1), scenes + ["mean"], rotation=30, ha="right",
+                  fontsize=11)
+    ax.set_yticks(np.arange(len(board)), labels, fontsize=11)
+    ax.axvline(len(scenes) - 0.5, color="white", linewidth=2)
+    for (r, c), v in np.ndenumerate(data):
+        ax.text(c, r, f"{v:.2f}", ha="center", va="center", fontsize=10,
+                color="black" if v > 0.6 * im.norm.vmax else "white")
+    fig.colorbar(im, ax=ax, label="recall (correct / objects)")
+    ax.set_title(f"Recall per scene, suite {results['suite']} (rank by the mean over scenes)",
+                 fontsize=13)
+    return fig

@@ -28,16 +28,83 @@ def build_report(folder: Path | str, results: dict[str, Any] | None = None,
                  view: int | None = None, fig4_also: Path | str | None = None) -> list[Path]:
     """Write table.md and figures/ into ``folder`` (and the view's Fig. 4 also to ``fig4_also``,
     .png or .jpg); returns the paths written."""
-    from glowsim.bench.figures import make_figures
+    from glowsim.bench.figures import make_figures, suite_figures
+    from glowsim.bench.suite import is_suite_results, load_suite_results
 
     folder = Path(folder)
+    if results is None and is_suite_results(_peek(folder)):
+        results = load_suite_results(folder)
     results = load_results(folder) if results is None else results
+    if is_suite_results(results):
+        if view is not None or fig4_also is not None:
+            raise UserError(f"{folder} holds a suite; --view and --fig4 are for one scene's run",
+                            f"give one of its scene folders, e.g. {folder}/scenes/"
+                            f"{results['scene_order'][0]}")
+        path = folder / TABLE_FILE
+        write_bytes_atomic(path, render_suite_table(results).encode("utf-8"))
+        return [path, *suite_figures(folder, results)]
     if fig4_also is not None and Path(fig4_also).suffix.lower() not in FIGURE_SUFFIXES:
         raise UserError(f"--fig4 {fig4_also}: a figure is written as "
                         + " or ".join(FIGURE_SUFFIXES), "name the file e.g. fig4.jpg")
     path = folder / TABLE_FILE
     write_bytes_atomic(path, render_table(results).encode("utf-8"))
     return [path, *make_figures(folder, results, view, fig4_also)]
+
+
+def _peek(folder: Path) -> Any:
+    """The parsed results.json of ``folder`` (None when it cannot be read: load_results says)."""
+    import json
+
+    try:
+        return json.loads((folder / "results.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def render_suite_table(results: dict[str, Any]) -> str:
+    """The Markdown of a suite's table.md: recall per scene and strategy, and the leaderboard."""
+    from glowsim.bench.suite import scene_views_text
+
+    board = results["leaderboard"]
+    scenes = list(results["scene_order"])
+    order = list(results["strategy_order"])
+    bounds = upper_bounds(order, {"strategies": {e["strategy"]: e for e in board}})
+    labels = [strategy_label(s, b) for s, b in zip(order, bounds)]
+    p = results["protocol"]
+    per = results["scenes"]
+    lines = [f"# glowsim suite `{results['suite']}`", "",
+             *([p["description"].strip(), ""] if p.get("description", "").strip() else []),
+             f"{len(scenes)} scenes, {scene_views_text(results)} at "
+             f"{p['render']['resolution'][0]}×{p['render']['resolution'][1]}, search space "
+             f"`{_space_name(p)}`, optimiser `{p['optimizer']['name']}` "
+             f"({optimizer_budget_text(p['optimizer'])}). A detection is correct at IoU ≥ "
+             f"{p['scoring']['iou']} and confidence ≥ {p['scoring']['confidence']}. Each scene's "
+             "own table is in its folder (`scenes/SCENE/table.md`).", "",
+             "## Recall per scene (correct / objects)", "",
+             _row("scene", labels + ["objects"]), "|" + "---|" * (len(order) + 2)]
+    for sc in scenes:
+        rec = per[sc]["strategies"]
+        vals = [rec[s]["recall"] for s in order]
+        cells = _bold_best(vals, _f3, bounds=bounds)
+        cells = [f"{c} ({rec[s]['correct_total']})" for c, s in zip(cells, order)]
+        lines.append(_row(f"`{sc}`", cells + [str(rec[order[0]]["objects_total"])]))
+    lines += ["", "## Leaderboard", "",
+              _row("rank", ["strategy", "mean recall", *[f"`{s}`" for s in scenes],
+                            "correct", "camera s / view", "camera s, all views"]),
+              "|" + "---|" * (len(scenes) + 6)]
+    for e in board:
+        name = strategy_label(e["strategy"], e["upper_bound"])
+        lines.append(_row("–" if e["rank"] is None else str(e["rank"]),
+                          [name, _f3(e["mean_recall"]),
+                           *[_f3(e["recall_per_scene"][s]) for s in scenes],
+                           str(e["correct_total"]), _f1(e["camera_s_per_view"]),
+                           f"{e['camera_s']:.0f}"]))
+    lines += ["", "Rank: by the mean of the per-scene recalls (every scene weighs the same), "
+              "competition ranking (ties share a rank); upper bounds, which see the ground "
+              "truth, are not ranked. Camera seconds: the time the strategy's frames would take "
+              "on the real D435 (each evaluation drops 3 frames and grabs one).",
+              "", "Figure: `figures/heatmap.png` (strategies × scenes).", ""]
+    return "\n".join(lines)
 
 
 def report_command(folder: Path, view: int | None = None,

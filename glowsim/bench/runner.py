@@ -19,15 +19,18 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from glowsim.bench.config import BenchConfig, ComponentsFactory, default_components, make_config
-from glowsim.bench.executor import run_groups
+from glowsim.bench.config import (BenchConfig, Components, ComponentsFactory, default_components,
+                                  make_config)
+from glowsim.bench.executor import run_units
+from glowsim.bench.protocol import Protocol
 from glowsim.bench.renders import check_protocol_views, ensure_renders, render_info, view_indices
 from glowsim.bench.run_folder import identity_hash, item_done, prepare_out, run_identity
-from glowsim.bench.worker import Group, view_groups
+from glowsim.bench.suite import SUITE_FILE
+from glowsim.bench.worker import Group, SceneRun, Unit, view_groups
 
 
 @dataclass(frozen=True)
@@ -39,53 +42,164 @@ class BenchRun:
     wall_s: float
 
 
-def run_benchmark(config: BenchConfig, components: ComponentsFactory = default_components
-                  ) -> BenchRun:
-    """Render what is missing, run every missing (view, strategy) item, assemble the results.
-    ``components`` builds the camera and the perception (tests pass fakes here)."""
-    from glowsim.bench.results import assemble_results
+@dataclass(frozen=True)
+class _Plan:
+    """A scene's run made ready: its folder, identity and views, and the groups still to do."""
+
+    run: SceneRun
+    identity: dict[str, Any]
+    views: list[int]
+    todo: list[Group]
+
+    @property
+    def total(self) -> int:
+        return len(self.views) * len(self.run.config.strategies)
+
+    @property
+    def to_compute(self) -> int:
+        return sum(len(g.write) for g in self.todo)
+
+
+def _scene_hash(config: BenchConfig) -> str:
+    """The scene's content hash (or the given render folder's): a bad scene is one line, early."""
     from glowsim.scene.load import read_spec
 
-    t_start = time.perf_counter()
-    protocol = config.protocol
     if config.renders is not None:     # given views: the scene is whatever rendered them
-        render_dir = Path(config.renders)
-        scene_hash = render_info(render_dir).get("scene_hash", "unknown")
-    else:
-        check_protocol_views(protocol)
-        scene_hash = read_spec(config.scene).content_hash   # a bad scene: one line, early
-    built = components(config)
+        return render_info(Path(config.renders)).get("scene_hash", "unknown")
+    check_protocol_views(config.protocol)
+    return read_spec(config.scene).content_hash
+
+
+def _plan(config: BenchConfig, scene_hash: str, built: Components) -> _Plan:
+    """The run's identity and folder, its renders (made when missing) and its missing groups."""
     identity = run_identity(config, scene_hash, built.identity)
     run_id = identity_hash(identity)
     prepare_out(config.out, identity)
     if config.renders is None:
-        render_dir = ensure_renders(protocol, config.scene, scene_hash, config.progress)
+        render_dir = ensure_renders(config.protocol, config.scene, scene_hash, config.progress)
+    else:
+        render_dir = Path(config.renders)
     views = view_indices(render_dir)
     todo = []
-    for chunk in view_groups(views, protocol.runner.lockstep):
+    for chunk in view_groups(views, config.protocol.runner.lockstep):
         for s in config.strategies:
             missing = tuple(v for v in chunk if not item_done(config.out, s, v, run_id))
             if missing:
                 todo.append(Group(s, chunk, missing))
-    total = len(views) * len(config.strategies)
-    to_compute = sum(len(g.write) for g in todo)
-    if to_compute < total:
-        _note(f"resuming {config.out}: {total - to_compute} of {total} items reused, "
-              f"{to_compute} to compute")
+    return _Plan(SceneRun(config, render_dir, run_id), identity, views, todo)
+
+
+def _execute(plans: list[_Plan], built: Components, components: ComponentsFactory) -> None:
+    """Compute the missing groups of every plan with the configured executor, one progress bar
+    over all of them; Ctrl-C says how much is kept and how to go on."""
+    config = plans[0].run.config
+    runs = [p.run for p in plans]
+    todo = [Unit(i, g) for i, p in enumerate(plans) for g in p.todo]
+    total = sum(p.total for p in plans)
     try:
-        run_groups(config, render_dir, run_id, built, components, todo, total)
+        if config.executor == "ray":
+            from glowsim.bench.ray_executor import run_units_ray
+
+            run_units_ray(runs, built, components, todo, total, address=config.address,
+                          actors=config.jobs or None)
+        else:
+            run_units(runs, built, components, todo, total)
     except KeyboardInterrupt:          # Ctrl-C: finished items are on disk; say how to go on
-        done = sum(item_done(config.out, s, v, run_id) for v in views for s in config.strategies)
-        _note(f"{done} of {total} items are done and kept in {config.out}; rerun the same "
+        done = sum(item_done(p.run.config.out, s, v, p.run.run_id)
+                   for p in plans for v in p.views for s in p.run.config.strategies)
+        where = config.out if len(plans) == 1 else config.out.parent.parent
+        _note(f"{done} of {total} items are done and kept in {where}; rerun the same "
               "command to resume")
         raise
-    results = assemble_results(config, identity, render_dir, views)
-    wall = time.perf_counter() - t_start
+
+
+def _finish(plan: _Plan) -> dict[str, Any]:
+    from glowsim.bench.results import assemble_results
+
+    config = plan.run.config
+    results = assemble_results(config, plan.identity, plan.run.render_dir, plan.views)
     if config.report:
         from glowsim.bench.report import build_report
 
         build_report(config.out, results)
-    return BenchRun(config.out, results, to_compute, total - to_compute, wall)
+    return results
+
+
+def run_benchmark(config: BenchConfig, components: ComponentsFactory = default_components
+                  ) -> BenchRun:
+    """Render what is missing, run every missing (view, strategy) item, assemble the results.
+    ``components`` builds the camera and the perception (tests pass fakes here)."""
+    t_start = time.perf_counter()
+    scene_hash = _scene_hash(config)
+    built = components(config)
+    plan = _plan(config, scene_hash, built)
+    if plan.to_compute < plan.total:
+        _note(f"resuming {config.out}: {plan.total - plan.to_compute} of {plan.total} items "
+              f"reused, {plan.to_compute} to compute")
+    _execute([plan], built, components)
+    results = _finish(plan)
+    wall = time.perf_counter() - t_start
+    return BenchRun(config.out, results, plan.to_compute, plan.total - plan.to_compute, wall)
+
+
+def run_suite(protocol: Protocol, config: BenchConfig,
+              components: ComponentsFactory = default_components) -> BenchRun:
+    """Every scene of the suite protocol ``protocol`` as its own run in ``config.out``/scenes/,
+    all their missing groups computed together (one progress bar), then the suite's
+    results.json, table.md and heat map in ``config.out`` (glowsim.bench.suite)."""
+    from glowsim.bench.suite import assemble_suite, scene_names, scene_protocol, suite_identity
+
+    t_start = time.perf_counter()
+    out = Path(config.out)
+    configs = [replace(config, protocol=scene_protocol(protocol, i),
+                       scene=scene_protocol(protocol, i).scene_paths()[0],
+                       out=out / "scenes" / name)
+               for i, name in enumerate(scene_names(protocol))]
+    hashes = [_scene_hash(c) for c in configs]     # every scene checked before anything runs
+    _prepare_suite_out(out, suite_identity(protocol, config.strategies))
+    built = components(configs[0])
+    plans = [_plan(c, h, built) for c, h in zip(configs, hashes)]
+    total = sum(p.total for p in plans)
+    to_compute = sum(p.to_compute for p in plans)
+    if to_compute < total:
+        _note(f"resuming {out}: {total - to_compute} of {total} items reused, {to_compute} to "
+              "compute")
+    _execute(plans, built, components)
+    scene_results = [_finish(p) for p in plans]
+    wall = time.perf_counter() - t_start
+    results = assemble_suite(protocol, config.strategies, scene_results, out,
+                             timing={"executor": config.executor, "jobs": int(config.jobs),
+                                     "wall_s": round(wall, 3)})
+    if config.report:
+        from glowsim.bench.report import build_report
+
+        build_report(out, results)
+    return BenchRun(out, results, to_compute, total - to_compute, wall)
+
+
+def _prepare_suite_out(out: Path, identity: dict[str, Any]) -> None:
+    """Create the suite folder or check that it holds this suite; refuse any other folder."""
+    import json
+
+    from glowsim.errors import UserError
+    from glowsim.io import ensure_writable_dir, write_json_atomic
+
+    path = out / SUITE_FILE
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except ValueError:
+            old = None
+        if old != identity:
+            raise UserError(f"{out} holds another suite run ({SUITE_FILE} differs: another "
+                            "suite protocol or strategies); they are never mixed",
+                            "choose another --out folder, or delete this one to start again")
+        return
+    if out.exists() and any(out.iterdir()):
+        raise UserError(f"{out} is not empty and holds no glowsim suite (no {SUITE_FILE})",
+                        "choose an empty or new --out folder")
+    ensure_writable_dir(out)
+    write_json_atomic(path, identity)
 
 
 def _note(message: str) -> None:
@@ -104,19 +218,22 @@ def strategies_listing() -> str:
 
 
 def bench_command(strategy: str | None, protocol: str | None, scene: Path | None,
-                  out: Path | None, jobs: int = 1, threads: int = 1, device: str = "cpu",
+                  out: Path | None, jobs: int | None = None, threads: int = 1, device: str = "cpu",
                   detector: Path | None = None, flow: Path | None = None,
-                  progress: bool = True) -> BenchRun:
+                  progress: bool = True, suite: str | None = None, executor: str = "local",
+                  address: str | None = None) -> BenchRun:
     """`glowsim bench`: parse the names, run, print where the results are and the totals."""
     from glowsim.bench.protocol import load_protocol
     from glowsim.bench.results import upper_bounds
     from glowsim.strategies.registry import STRATEGIES
 
-    proto = load_protocol(protocol or "paper")
     names = STRATEGIES.select(strategy) if strategy else None
-    config = make_config(proto, names, scene=scene, out=out, jobs=jobs, threads=threads,
-                         device=device, detector_weights=detector, flow_weights=flow,
-                         progress=progress)
+    settings = dict(jobs=jobs, threads=threads, device=device, detector_weights=detector,
+                    flow_weights=flow, progress=progress, executor=executor, address=address)
+    if suite is not None:
+        return _suite_command(suite, protocol, scene, out, names, settings)
+    proto = load_protocol(protocol or "paper")
+    config = make_config(proto, names, scene=scene, out=out, **settings)
     run = run_benchmark(config)
     n_views = len(run.results["views"])
     recs = run.results["strategies"]
@@ -125,5 +242,31 @@ def bench_command(strategy: str | None, protocol: str | None, scene: Path | None
                        for s, r in recs.items())
     print(f"{proto.name}: {n_views} views, correct detections: {totals}")
     print(f"wrote {run.out}/results.json, table.md, images/ and figures/ "
+          f"({run.computed} items computed, {run.reused} reused) in {run.wall_s:.1f} s")
+    return run
+
+
+def _suite_command(suite: str, protocol: str | None, scene: Path | None, out: Path | None,
+                   names, settings: dict[str, Any]) -> BenchRun:
+    """`glowsim bench --suite NAME [--protocol P]`: run the suite, print the leaderboard."""
+    from glowsim.bench.suite import load_suite, scene_protocol
+    from glowsim.errors import UserError
+
+    if scene is not None:
+        raise UserError("--scene and --suite: a suite brings its own scenes",
+                        "leave --scene out, or run one scene without --suite")
+    proto = load_suite(suite, protocol)
+    if out is None:
+        out = Path("out") / "bench" / proto.name
+    config = make_config(scene_protocol(proto, 0), names, out=out, **settings)
+    run = run_suite(proto, config)
+    print(f"suite {proto.name}: {len(proto.scenes)} scenes; leaderboard (mean recall over "
+          "scenes):")
+    for e in run.results["leaderboard"]:
+        rank = "-" if e["rank"] is None else str(e["rank"])
+        bound = " (upper bound)" if e["upper_bound"] else ""
+        print(f"  {rank:>2}. {e['strategy']}{bound}: {e['mean_recall']:.3f}, "
+              f"{e['camera_s_per_view']:.1f} camera s per view")
+    print(f"wrote {run.out}/results.json, table.md, figures/heatmap.png and scenes/ "
           f"({run.computed} items computed, {run.reused} reused) in {run.wall_s:.1f} s")
     return run

@@ -10,8 +10,12 @@ A group is the unit of work: its batches, and so its bits, depend on all of its 
 with any item missing is run in full and only the missing items are written (a resumed run gives
 the bits of an uninterrupted one). The item files are written once the whole group has finished.
 
-A :class:`Worker` lives in one process (the runner's, or a pool worker's) and keeps the
-components and the prepared views of the last group between groups.
+A :class:`Worker` lives in one process (the runner's, a pool worker's or a Ray actor's) and
+keeps the components and the prepared views of the last group between groups. It reads its views
+(:meth:`Worker.load_view`, :meth:`Worker.annotations`) and writes its files
+(:meth:`Worker.write_image`, :meth:`Worker.write_item`) through four methods only, so that a Ray
+actor (``glowsim.bench.ray_executor``) can take the views from the driver and hand the files back
+to it instead, on a machine that shares no file system with the driver.
 """
 from __future__ import annotations
 
@@ -28,6 +32,21 @@ from glowsim.bench.context import RunContext
 from glowsim.bench.lockstep import Lockstep
 from glowsim.bench.run_folder import ITEM_FORMAT, image_rel
 from glowsim.bench.run_folder import write_item as write_sealed_item
+
+
+class SceneRun(NamedTuple):
+    """One scene's run: its settings, its render folder and its identity hash (``run.json``)."""
+
+    config: BenchConfig
+    render_dir: Path
+    run_id: str
+
+
+class Unit(NamedTuple):
+    """A group of the run ``run`` (an index into the list of scene runs being computed)."""
+
+    run: int
+    group: "Group"
 
 
 class Group(NamedTuple):
@@ -62,13 +81,20 @@ class Worker:
     def prepared(self, view: int):
         """The camera's ``PreparedView`` of ``view``; kept while it belongs to the current group."""
         if view not in self._prepared:
-            from glowsim.scene.dataset import load_render
-
-            (rv,) = load_render(self.render_dir, views=[view])
-            fx = (rv.meta.get("intrinsics") or {}).get("fx")
+            hdr, fx = self.load_view(view)
             cam = self.components.camera
-            self._prepared[view] = cam.prepare(rv.hdr, focal_px=fx) if fx else cam.prepare(rv.hdr)
+            self._prepared[view] = cam.prepare(hdr, focal_px=fx) if fx else cam.prepare(hdr)
         return self._prepared[view]
+
+    def load_view(self, view: int) -> tuple[np.ndarray, float | None]:
+        """The view's HDR and focal length in pixels (None when its meta gives none)."""
+        return load_view(self.render_dir, view)
+
+    def annotations(self) -> dict[str, Any]:
+        """The render folder's COCO annotations."""
+        from glowsim.scene.dataset import read_annotations
+
+        return read_annotations(self.render_dir)
 
     def _prepare_group(self, views: Sequence[int]) -> None:
         self._prepared = {v: p for v, p in self._prepared.items() if v in views}
@@ -79,10 +105,9 @@ class Worker:
         """The view's objects (``glowsim.bench.scoring.GroundTruth``), for strategies whose class
         has ``uses_ground_truth = True`` (upper bounds) only."""
         from glowsim.bench.results import ground_truth_of
-        from glowsim.scene.dataset import read_annotations
 
         if self._coco is None:
-            self._coco = read_annotations(self.render_dir)
+            self._coco = self.annotations()
         coco = self._coco
         categories = [c["name"] for c in sorted(coco["categories"], key=lambda c: c["id"])]
         anns = [a for a in coco["annotations"] if int(a["image_id"]) == int(view)]
@@ -109,6 +134,12 @@ class Worker:
     def write_item(self, item: dict[str, Any]) -> None:
         write_sealed_item(self.config.out, item)    # sealed: a damaged item is recomputed
 
+    def write_image(self, rel: str, image: np.ndarray) -> None:
+        """An item's image (``rel`` in the run folder), written before its item file."""
+        from glowsim.imageio import write_png
+
+        write_png(self.config.out / rel, image)
+
     def _item(self, view: int, strategy: str, perception: Any, *, write: bool) -> dict[str, Any]:
         """One slot of a group: the strategy's choice on ``view`` and its final frame (images
         written when ``write``), with the group's batched ``perception``."""
@@ -132,7 +163,6 @@ class Worker:
     def _final(self, ctx: RunContext, result, view: int, strategy: str, write: bool
                ) -> dict[str, Any]:
         from glowsim.bench.camera_time import camera_seconds, frames_seconds
-        from glowsim.imageio import write_png
 
         x = np.clip(np.asarray(result.x, dtype=np.float64).reshape(-1), 0.0, 1.0)
         final = ctx.capture_final(x)
@@ -148,9 +178,8 @@ class Worker:
         g16 = (np.zeros(grad.shape, np.uint16) if gmax <= 0 else
                np.round(grad / gmax * 65535.0).astype(np.uint16))
         if write:
-            out = self.config.out
-            write_png(out / image_rel(strategy, view), img)
-            write_png(out / image_rel(strategy, view, "_grad"), g16)
+            self.write_image(image_rel(strategy, view), img)
+            self.write_image(image_rel(strategy, view, "_grad"), g16)
         exposures = ctx.exposures + [int(effective.exposure)]
         cam_s = camera_seconds(exposures)
         if effective.auto_exposure or effective.auto_white_balance:
@@ -171,6 +200,14 @@ class Worker:
             "image_sha256": hashlib.sha256(np.ascontiguousarray(img).tobytes()).hexdigest(),
             "gradient_image": image_rel(strategy, view, "_grad"), "gradient_max": gmax,
         }
+
+
+def load_view(render_dir: Path, view: int) -> tuple[np.ndarray, float | None]:
+    """A rendered view's HDR (float32 H×W×3) and focal length in pixels (None when not given)."""
+    from glowsim.scene.dataset import load_render
+
+    (rv,) = load_render(render_dir, views=[view])
+    return rv.hdr, (rv.meta.get("intrinsics") or {}).get("fx")
 
 
 def _detections_json(dets, classes: Sequence[str]) -> list[dict[str, Any]]:

@@ -7,8 +7,9 @@ import ast
 from glowsim.paths import REPO_ROOT
 
 #: docs/architecture.md's table, top to bottom: a module may import only those before it.
-ORDER = ("protocol", "run_folder", "camera_time", "scoring", "results", "figures", "report",
-         "config", "renders", "context", "lockstep", "worker", "executor", "runner", "verify")
+ORDER = ("protocol", "run_folder", "camera_time", "scoring", "results", "suite", "figures",
+         "report", "config", "renders", "context", "lockstep", "worker", "executor",
+         "ray_executor", "runner", "verify")
 BENCH = REPO_ROOT / "glowsim" / "bench"
 
 
