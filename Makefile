@@ -8,7 +8,7 @@ setup:
 	bash scripts/install_system_deps.sh
 	# The CPU build of torch first: a bare `torch` requirement would pull a multi-GB CUDA build.
 	$(PIP) install -q "torch==2.13.0"
-	$(PIP) install -q -e ".[test]"
+	$(PIP) install -q -e ".[test,ray]"
 
 test: setup
 	$(PYTHON) -m pytest -q

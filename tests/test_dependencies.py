@@ -50,18 +50,26 @@ def test_the_scan_sees_imports_inside_functions_and_maps_names(tmp_path):
     assert third_party_imports(tmp_path, {"helper"}) == {"pillow": where, "tomli-w": where}
 
 
+#: Optional extras of glowsim itself (imported only by the feature that needs them, which says
+#: how to install them when they are missing); the test extra is the tests'.
+RUNTIME_EXTRAS = ("ray",)
+
+
 def test_runtime_dependencies_are_what_glowsim_imports():
-    declared = _dists(_project()["dependencies"])
+    project = _project()
+    declared = _dists(project["dependencies"])
+    extras = _dists([r for e in RUNTIME_EXTRAS for r in project["optional-dependencies"][e]])
     used = third_party_imports(REPO / "glowsim")
-    undeclared = {d: sorted(files) for d, files in used.items() if d not in declared}
+    undeclared = {d: sorted(files) for d, files in used.items() if d not in declared | extras}
     assert not undeclared, f"imported by glowsim but not in [project] dependencies: {undeclared}"
-    unused = declared - set(used)
+    unused = (declared | extras) - set(used)
     assert not unused, f"declared runtime dependencies that glowsim never imports: {sorted(unused)}"
 
 
 def test_tests_and_benchmarks_need_only_declared_packages():
     project = _project()
-    runtime = _dists(project["dependencies"])
+    runtime = _dists(project["dependencies"]) | _dists(
+        [r for e in RUNTIME_EXTRAS for r in project["optional-dependencies"][e]])
     test_extra = _dists(project["optional-dependencies"]["test"])
     local = {p.stem for p in (REPO / "tests").rglob("*.py")}   # helpers such as bench_fakes
     used = third_party_imports(REPO / "benchmarks")

@@ -116,10 +116,25 @@ def make_config(protocol: Protocol, strategies: Sequence[str] | None = None,
     if address is not None and executor != "ray":
         raise UserError(f"--address {address}: an address is for --executor ray",
                         "add --executor ray, or leave --address out")
+    if address is not None:
+        check_address(address)
     device = check_device(kw.pop("device", "cpu"))
     return BenchConfig(protocol=protocol, scene=scene_path, strategies=names, out=Path(out),
                        jobs=jobs, threads=threads, device=device, executor=executor,
                        address=address, **kw)
+
+
+def check_address(address: str) -> str:
+    """``--address``: ``auto`` (the cluster ``ray start`` made on this machine), ``HOST:PORT`` of
+    the head (``ray start --head`` prints it), or ``ray://HOST:PORT`` (Ray Client); a one-line
+    error otherwise (checked before anything connects)."""
+    import re
+
+    if address == "auto" or re.fullmatch(r"(ray://)?[A-Za-z0-9.\-]+:\d{1,5}", address):
+        return address
+    raise UserError(f"--address {address!r} is not a Ray cluster address",
+                    "write HOST:PORT of the head node (e.g. 10.0.0.5:6379, printed by "
+                    "`ray start --head`), auto, or leave it out to start a local Ray instance")
 
 
 def check_device(device: str) -> str:

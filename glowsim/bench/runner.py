@@ -113,6 +113,14 @@ def _execute(plans: list[_Plan], built: Components, components: ComponentsFactor
         raise
 
 
+def _check_executor(config: BenchConfig) -> None:
+    """``--executor ray`` without Ray installed: one line before anything is rendered."""
+    if config.executor == "ray":
+        from glowsim.bench.ray_executor import import_ray
+
+        import_ray()
+
+
 def _finish(plan: _Plan) -> dict[str, Any]:
     from glowsim.bench.results import assemble_results
 
@@ -130,6 +138,7 @@ def run_benchmark(config: BenchConfig, components: ComponentsFactory = default_c
     """Render what is missing, run every missing (view, strategy) item, assemble the results.
     ``components`` builds the camera and the perception (tests pass fakes here)."""
     t_start = time.perf_counter()
+    _check_executor(config)
     scene_hash = _scene_hash(config)
     built = components(config)
     plan = _plan(config, scene_hash, built)
@@ -150,6 +159,7 @@ def run_suite(protocol: Protocol, config: BenchConfig,
     from glowsim.bench.suite import assemble_suite, scene_names, scene_protocol, suite_identity
 
     t_start = time.perf_counter()
+    _check_executor(config)
     out = Path(config.out)
     configs = [replace(config, protocol=scene_protocol(protocol, i),
                        scene=scene_protocol(protocol, i).scene_paths()[0],

@@ -57,7 +57,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="212" />
-            <translate x="-0.152" y="-0.281" z="0" />
+            <translate x="-0.152" y="-0.247" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -69,7 +69,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="225" />
-            <translate x="0.217" y="-0.217" z="0" />
+            <translate x="0.217" y="-0.191" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -81,7 +81,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="245" />
-            <translate x="-0.410" y="-0.015" z="0" />
+            <translate x="-0.410" y="-0.013" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -93,7 +93,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="290" />
-            <translate x="0.282" y="0.307" z="0" />
+            <translate x="0.282" y="0.271" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -105,7 +105,7 @@
         <string name="filename" value="meshes/apple.ply" />
         <transform name="to_world">
             <rotate z="1" angle="250" />
-            <translate x="0.019" y="-0.092" z="0" />
+            <translate x="0.019" y="-0.081" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -119,7 +119,7 @@
         <string name="filename" value="meshes/mouse.ply" />
         <transform name="to_world">
             <rotate z="1" angle="40" />
-            <translate x="-0.004" y="0.103" z="0" />
+            <translate x="-0.004" y="0.090" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -131,7 +131,7 @@
         <string name="filename" value="meshes/cup.ply" />
         <transform name="to_world">
             <rotate z="1" angle="60" />
-            <translate x="-0.268" y="-0.072" z="0" />
+            <translate x="-0.268" y="-0.064" z="0" />
         </transform>
         <bsdf type="plastic">
             <texture type="bitmap" name="diffuse_reflectance">
@@ -144,7 +144,7 @@
         <string name="filename" value="meshes/banana.ply" />
         <transform name="to_world">
             <rotate z="1" angle="230" />
-            <translate x="0.150" y="-0.109" z="0" />
+            <translate x="0.150" y="-0.096" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -157,8 +157,8 @@
     <shape type="ply" id="book">
         <string name="filename" value="meshes/book.ply" />
         <transform name="to_world">
-            <rotate z="1" angle="235" />
-            <translate x="0.039" y="0.303" z="0" />
+            <rotate z="1" angle="0" />
+            <translate x="0.040" y="0.280" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -172,7 +172,7 @@
         <string name="filename" value="meshes/fork.ply" />
         <transform name="to_world">
             <rotate z="1" angle="32" />
-            <translate x="-0.171" y="0.092" z="0" />
+            <translate x="-0.171" y="0.081" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -184,7 +184,7 @@
         <string name="filename" value="meshes/spoon.ply" />
         <transform name="to_world">
             <rotate z="1" angle="280" />
-            <translate x="-0.027" y="-0.234" z="0" />
+            <translate x="-0.027" y="-0.206" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -196,7 +196,7 @@
         <string name="filename" value="meshes/scissors.ply" />
         <transform name="to_world">
             <rotate z="1" angle="25" />
-            <translate x="0.274" y="0.136" z="0" />
+            <translate x="0.274" y="0.119" z="0" />
         </transform>
         <bsdf type="blendbsdf">
             <texture type="bitmap" name="weight">

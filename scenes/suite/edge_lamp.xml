@@ -69,7 +69,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="352" />
-            <translate x="0.050" y="0.330" z="0" />
+            <translate x="-0.120" y="0.330" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -105,7 +105,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="110" />
-            <translate x="-0.282" y="-0.307" z="0" />
+            <translate x="-0.282" y="-0.261" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -117,7 +117,7 @@
         <string name="filename" value="meshes/apple.ply" />
         <transform name="to_world">
             <rotate z="1" angle="70" />
-            <translate x="-0.019" y="0.092" z="0" />
+            <translate x="-0.019" y="0.079" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -131,7 +131,7 @@
         <string name="filename" value="meshes/mouse.ply" />
         <transform name="to_world">
             <rotate z="1" angle="220" />
-            <translate x="0.004" y="-0.103" z="0" />
+            <translate x="0.004" y="-0.087" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -143,7 +143,7 @@
         <string name="filename" value="meshes/cup.ply" />
         <transform name="to_world">
             <rotate z="1" angle="240" />
-            <translate x="0.268" y="0.072" z="0" />
+            <translate x="0.268" y="0.062" z="0" />
         </transform>
         <bsdf type="plastic">
             <texture type="bitmap" name="diffuse_reflectance">
@@ -156,7 +156,7 @@
         <string name="filename" value="meshes/banana.ply" />
         <transform name="to_world">
             <rotate z="1" angle="50" />
-            <translate x="-0.150" y="0.109" z="0" />
+            <translate x="-0.150" y="0.093" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -169,8 +169,8 @@
     <shape type="ply" id="book">
         <string name="filename" value="meshes/book.ply" />
         <transform name="to_world">
-            <rotate z="1" angle="55" />
-            <translate x="-0.039" y="-0.303" z="0" />
+            <rotate z="1" angle="0" />
+            <translate x="-0.050" y="-0.280" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -184,7 +184,7 @@
         <string name="filename" value="meshes/fork.ply" />
         <transform name="to_world">
             <rotate z="1" angle="212" />
-            <translate x="0.171" y="-0.092" z="0" />
+            <translate x="0.171" y="-0.078" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -196,7 +196,7 @@
         <string name="filename" value="meshes/spoon.ply" />
         <transform name="to_world">
             <rotate z="1" angle="100" />
-            <translate x="0.027" y="0.234" z="0" />
+            <translate x="0.027" y="0.199" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -208,7 +208,7 @@
         <string name="filename" value="meshes/scissors.ply" />
         <transform name="to_world">
             <rotate z="1" angle="205" />
-            <translate x="-0.274" y="-0.136" z="0" />
+            <translate x="-0.274" y="-0.115" z="0" />
         </transform>
         <bsdf type="blendbsdf">
             <texture type="bitmap" name="weight">

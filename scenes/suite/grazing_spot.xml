@@ -68,7 +68,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="152" />
-            <translate x="-0.355" y="-0.009" z="0" />
+            <translate x="-0.355" y="-0.008" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -80,7 +80,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="165" />
-            <translate x="-0.088" y="-0.330" z="0" />
+            <translate x="-0.088" y="-0.290" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -92,7 +92,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="185" />
-            <translate x="-0.243" y="0.386" z="0" />
+            <translate x="-0.243" y="0.340" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -104,7 +104,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="230" />
-            <translate x="0.453" y="-0.101" z="0" />
+            <translate x="0.453" y="-0.089" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -116,7 +116,7 @@
         <string name="filename" value="meshes/apple.ply" />
         <transform name="to_world">
             <rotate z="1" angle="190" />
-            <translate x="-0.078" y="-0.069" z="0" />
+            <translate x="-0.078" y="-0.061" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -130,7 +130,7 @@
         <string name="filename" value="meshes/mouse.ply" />
         <transform name="to_world">
             <rotate z="1" angle="340" />
-            <translate x="0.097" y="0.061" z="0" />
+            <translate x="0.097" y="0.053" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -142,7 +142,7 @@
         <string name="filename" value="meshes/cup.ply" />
         <transform name="to_world">
             <rotate z="1" angle="0" />
-            <translate x="-0.219" y="0.218" z="0" />
+            <translate x="-0.219" y="0.192" z="0" />
         </transform>
         <bsdf type="plastic">
             <texture type="bitmap" name="diffuse_reflectance">
@@ -155,7 +155,7 @@
         <string name="filename" value="meshes/banana.ply" />
         <transform name="to_world">
             <rotate z="1" angle="170" />
-            <translate x="-0.021" y="-0.205" z="0" />
+            <translate x="-0.021" y="-0.180" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -169,7 +169,7 @@
         <string name="filename" value="meshes/book.ply" />
         <transform name="to_world">
             <rotate z="1" angle="175" />
-            <translate x="0.314" y="0.131" z="0" />
+            <translate x="0.314" y="0.115" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -183,7 +183,7 @@
         <string name="filename" value="meshes/fork.ply" />
         <transform name="to_world">
             <rotate z="1" angle="332" />
-            <translate x="-0.007" y="0.215" z="0" />
+            <translate x="-0.007" y="0.189" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -195,7 +195,7 @@
         <string name="filename" value="meshes/spoon.ply" />
         <transform name="to_world">
             <rotate z="1" angle="220" />
-            <translate x="-0.240" y="-0.104" z="0" />
+            <translate x="-0.240" y="-0.092" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -207,7 +207,7 @@
         <string name="filename" value="meshes/scissors.ply" />
         <transform name="to_world">
             <rotate z="1" angle="325" />
-            <translate x="0.283" y="-0.188" z="0" />
+            <translate x="0.283" y="-0.165" z="0" />
         </transform>
         <bsdf type="blendbsdf">
             <texture type="bitmap" name="weight">

@@ -4,7 +4,7 @@
   severe-lighting suite"). Convention: docs/scene-authoring.md (metres, +z up, table top z = 0,
   clutter around the origin; object ids are class names). The eight classes and the four
   distractors of scenes/tabletop_backlit.xml, with its meshes, textures and materials, placed
-  anew: the layout turned by 280 degrees, on a polished steel table
+  anew: the layout turned by 280 degrees (and stretched along the table), on a polished steel table
   (a near-mirror, rough conductor with alpha 0.01) instead of the wooden one. A bright lamp
   panel (40 x 14 cm, id `lamp`) stands 25 cm above the table's far (+y) edge facing the clutter,
   and a dim ceiling panel hangs 1 m above: the camera sees the lamp's reflection in the table
@@ -64,7 +64,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="272" />
-            <translate x="0.185" y="-0.302" z="0" />
+            <translate x="0.232" y="-0.227" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -76,7 +76,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="285" />
-            <translate x="0.330" y="0.089" z="0" />
+            <translate x="0.412" y="0.066" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -88,7 +88,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="305" />
-            <translate x="-0.213" y="-0.403" z="0" />
+            <translate x="-0.267" y="-0.302" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -100,7 +100,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="350" />
-            <translate x="-0.139" y="0.443" z="0" />
+            <translate x="-0.174" y="0.332" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -112,7 +112,7 @@
         <string name="filename" value="meshes/apple.ply" />
         <transform name="to_world">
             <rotate z="1" angle="310" />
-            <translate x="0.099" y="-0.033" z="0" />
+            <translate x="0.124" y="-0.025" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -126,7 +126,7 @@
         <string name="filename" value="meshes/mouse.ply" />
         <transform name="to_world">
             <rotate z="1" angle="100" />
-            <translate x="-0.101" y="0.053" z="0" />
+            <translate x="-0.126" y="0.040" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -138,7 +138,7 @@
         <string name="filename" value="meshes/cup.ply" />
         <transform name="to_world">
             <rotate z="1" angle="120" />
-            <translate x="-0.079" y="-0.298" z="0" />
+            <translate x="-0.099" y="-0.224" z="0" />
         </transform>
         <bsdf type="plastic">
             <texture type="bitmap" name="diffuse_reflectance">
@@ -151,7 +151,7 @@
         <string name="filename" value="meshes/banana.ply" />
         <transform name="to_world">
             <rotate z="1" angle="290" />
-            <translate x="0.188" y="0.084" z="0" />
+            <translate x="0.235" y="0.063" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -165,7 +165,7 @@
         <string name="filename" value="meshes/book.ply" />
         <transform name="to_world">
             <rotate z="1" angle="295" />
-            <translate x="-0.270" y="0.206" z="0" />
+            <translate x="-0.337" y="0.155" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -179,7 +179,7 @@
         <string name="filename" value="meshes/fork.ply" />
         <transform name="to_world">
             <rotate z="1" angle="92" />
-            <translate x="-0.183" y="-0.114" z="0" />
+            <translate x="-0.229" y="-0.085" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -191,7 +191,7 @@
         <string name="filename" value="meshes/spoon.ply" />
         <transform name="to_world">
             <rotate z="1" angle="340" />
-            <translate x="0.210" y="-0.156" z="0" />
+            <translate x="0.263" y="-0.117" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -203,7 +203,7 @@
         <string name="filename" value="meshes/scissors.ply" />
         <transform name="to_world">
             <rotate z="1" angle="85" />
-            <translate x="0.021" y="0.339" z="0" />
+            <translate x="0.027" y="0.254" z="0" />
         </transform>
         <bsdf type="blendbsdf">
             <texture type="bitmap" name="weight">

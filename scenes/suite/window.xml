@@ -4,8 +4,8 @@
   severe-lighting suite"). Convention: docs/scene-authoring.md (metres, +z up, table top z = 0,
   clutter around the origin; object ids are class names). The eight classes and the four
   distractors of scenes/tabletop_backlit.xml, with its meshes, textures and materials, placed
-  anew: the layout turned by 100 degrees. Behind the table's far (+y)
-  side stands a window, 2.0 x 1.4 m, its sill 5 cm above the table top, an area emitter of
+  anew: the layout turned by 100 degrees (and stretched along the table). Behind the table's far (+y)
+  side, 10 cm past its edge, stands a window, 2.8 x 1.6 m, its sill 2 cm above the table top, an area emitter of
   bright daylight seen by every view that looks towards +y; the sun comes through it (a
   directional light from behind and above, casting the objects' shadows towards the camera).
   The room is otherwise dark: the clutter is seen against the glare, in silhouette.
@@ -14,17 +14,17 @@
 -->
 <scene version="3.0.0">
     <default name="ambient" value="0.02" />
-    <default name="window_radiance" value="38, 40, 44" />
-    <default name="sun_irradiance" value="6, 5.6, 5" />
+    <default name="window_radiance" value="60, 63, 70" />
+    <default name="sun_irradiance" value="3, 2.8, 2.5" />
     <emitter type="constant" id="ambient_light">
         <rgb name="radiance" value="$ambient" />
         <float name="sampling_weight" value="0.1" />
     </emitter>
     <shape type="rectangle" id="window">
         <transform name="to_world">
-            <scale x="1.0" y="0.7" z="1" />
+            <scale x="1.4" y="0.8" z="1" />
             <rotate x="1" angle="90" />
-            <translate x="0" y="0.75" z="0.75" />
+            <translate x="0" y="0.5" z="0.82" />
         </transform>
         <bsdf type="diffuse">
             <rgb name="reflectance" value="0" />
@@ -65,7 +65,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="92" />
-            <translate x="-0.185" y="0.302" z="0" />
+            <translate x="-0.232" y="0.227" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -77,7 +77,7 @@
         <string name="filename" value="meshes/marker_card.ply" />
         <transform name="to_world">
             <rotate z="1" angle="105" />
-            <translate x="-0.330" y="-0.089" z="0" />
+            <translate x="-0.412" y="-0.066" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -89,7 +89,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="125" />
-            <translate x="0.213" y="0.403" z="0" />
+            <translate x="0.267" y="0.302" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -101,7 +101,7 @@
         <string name="filename" value="meshes/wooden_block.ply" />
         <transform name="to_world">
             <rotate z="1" angle="170" />
-            <translate x="0.139" y="-0.443" z="0" />
+            <translate x="0.174" y="-0.332" z="0" />
         </transform>
         <bsdf type="diffuse">
             <texture type="bitmap" name="reflectance">
@@ -113,7 +113,7 @@
         <string name="filename" value="meshes/apple.ply" />
         <transform name="to_world">
             <rotate z="1" angle="130" />
-            <translate x="-0.099" y="0.033" z="0" />
+            <translate x="-0.124" y="0.025" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -127,7 +127,7 @@
         <string name="filename" value="meshes/mouse.ply" />
         <transform name="to_world">
             <rotate z="1" angle="280" />
-            <translate x="0.101" y="-0.053" z="0" />
+            <translate x="0.126" y="-0.040" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -139,7 +139,7 @@
         <string name="filename" value="meshes/cup.ply" />
         <transform name="to_world">
             <rotate z="1" angle="300" />
-            <translate x="0.079" y="0.298" z="0" />
+            <translate x="0.099" y="0.224" z="0" />
         </transform>
         <bsdf type="plastic">
             <texture type="bitmap" name="diffuse_reflectance">
@@ -152,7 +152,7 @@
         <string name="filename" value="meshes/banana.ply" />
         <transform name="to_world">
             <rotate z="1" angle="110" />
-            <translate x="-0.188" y="-0.084" z="0" />
+            <translate x="-0.235" y="-0.063" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -166,7 +166,7 @@
         <string name="filename" value="meshes/book.ply" />
         <transform name="to_world">
             <rotate z="1" angle="115" />
-            <translate x="0.270" y="-0.206" z="0" />
+            <translate x="0.337" y="-0.155" z="0" />
         </transform>
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx" />
@@ -180,7 +180,7 @@
         <string name="filename" value="meshes/fork.ply" />
         <transform name="to_world">
             <rotate z="1" angle="272" />
-            <translate x="0.183" y="0.114" z="0" />
+            <translate x="0.229" y="0.085" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -192,7 +192,7 @@
         <string name="filename" value="meshes/spoon.ply" />
         <transform name="to_world">
             <rotate z="1" angle="160" />
-            <translate x="-0.210" y="0.156" z="0" />
+            <translate x="-0.263" y="0.117" z="0" />
         </transform>
         <bsdf type="roughconductor">
             <string name="material" value="Al" />
@@ -204,7 +204,7 @@
         <string name="filename" value="meshes/scissors.ply" />
         <transform name="to_world">
             <rotate z="1" angle="265" />
-            <translate x="-0.021" y="-0.339" z="0" />
+            <translate x="-0.027" y="-0.254" z="0" />
         </transform>
         <bsdf type="blendbsdf">
             <texture type="bitmap" name="weight">
