@@ -130,11 +130,17 @@ def prepare_out(out: Path, identity: dict[str, Any]) -> None:
                             + "; they are never mixed",
                             "choose another --out folder, or delete this one to start again")
         return
+    start_out(out, run_file.name, identity, "glowsim run")
+
+
+def start_out(out: Path, marker: str, identity: dict[str, Any], what: str) -> None:
+    """A new results folder: ``out`` created (or empty) and its identity written to ``marker``;
+    a folder that holds anything else is refused."""
     if out.exists() and any(out.iterdir()):
-        raise UserError(f"{out} is not empty and holds no glowsim run (no run.json)",
+        raise UserError(f"{out} is not empty and holds no {what} (no {marker})",
                         "choose an empty or new --out folder")
     ensure_writable_dir(out)
-    write_json_atomic(run_file, identity)
+    write_json_atomic(out / marker, identity)
 
 
 # ------------------------------------------------------------------------------------ layout

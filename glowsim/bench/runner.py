@@ -29,7 +29,6 @@ from glowsim.bench.executor import run_units
 from glowsim.bench.protocol import Protocol
 from glowsim.bench.renders import check_protocol_views, ensure_renders, render_info, view_indices
 from glowsim.bench.run_folder import identity_hash, item_done, prepare_out, run_identity
-from glowsim.bench.suite import SUITE_FILE
 from glowsim.bench.worker import Group, SceneRun, Unit, view_groups
 
 
@@ -156,7 +155,8 @@ def run_suite(protocol: Protocol, config: BenchConfig,
     """Every scene of the suite protocol ``protocol`` as its own run in ``config.out``/scenes/,
     all their missing groups computed together (one progress bar), then the suite's
     results.json, table.md and heat map in ``config.out`` (glowsim.bench.suite)."""
-    from glowsim.bench.suite import assemble_suite, scene_names, scene_protocol, suite_identity
+    from glowsim.bench.suite import (assemble_suite, prepare_suite_out, scene_names,
+                                     scene_protocol, suite_identity)
 
     t_start = time.perf_counter()
     _check_executor(config)
@@ -166,7 +166,7 @@ def run_suite(protocol: Protocol, config: BenchConfig,
                        out=out / "scenes" / name)
                for i, name in enumerate(scene_names(protocol))]
     hashes = [_scene_hash(c) for c in configs]     # every scene checked before anything runs
-    _prepare_suite_out(out, suite_identity(protocol, config.strategies))
+    prepare_suite_out(out, suite_identity(protocol, config.strategies))
     built = components(configs[0])
     plans = [_plan(c, h, built) for c, h in zip(configs, hashes)]
     total = sum(p.total for p in plans)
@@ -185,31 +185,6 @@ def run_suite(protocol: Protocol, config: BenchConfig,
 
         build_report(out, results)
     return BenchRun(out, results, to_compute, total - to_compute, wall)
-
-
-def _prepare_suite_out(out: Path, identity: dict[str, Any]) -> None:
-    """Create the suite folder or check that it holds this suite; refuse any other folder."""
-    import json
-
-    from glowsim.errors import UserError
-    from glowsim.io import ensure_writable_dir, write_json_atomic
-
-    path = out / SUITE_FILE
-    if path.exists():
-        try:
-            old = json.loads(path.read_text())
-        except ValueError:
-            old = None
-        if old != identity:
-            raise UserError(f"{out} holds another suite run ({SUITE_FILE} differs: another "
-                            "suite protocol or strategies); they are never mixed",
-                            "choose another --out folder, or delete this one to start again")
-        return
-    if out.exists() and any(out.iterdir()):
-        raise UserError(f"{out} is not empty and holds no glowsim suite (no {SUITE_FILE})",
-                        "choose an empty or new --out folder")
-    ensure_writable_dir(out)
-    write_json_atomic(path, identity)
 
 
 def _note(message: str) -> None:

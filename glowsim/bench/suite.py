@@ -122,6 +122,26 @@ def suite_identity(protocol: Protocol, strategies: Sequence[str]) -> dict[str, A
                        for n, s in zip(scene_names(protocol), protocol.scenes)]}
 
 
+def prepare_suite_out(out: Path, identity: dict[str, Any]) -> None:
+    """Create the suite folder or check that it holds this suite; refuse any other folder."""
+    import json
+
+    from glowsim.bench.run_folder import start_out
+
+    path = Path(out) / SUITE_FILE
+    if not path.exists():
+        start_out(Path(out), SUITE_FILE, identity, "glowsim suite")
+        return
+    try:
+        old = json.loads(path.read_text())
+    except ValueError:
+        old = None
+    if old != identity:
+        raise UserError(f"{out} holds another suite run ({SUITE_FILE} differs: another suite "
+                        "protocol or strategies); they are never mixed",
+                        "choose another --out folder, or delete this one to start again")
+
+
 def rank(values: Sequence[float], eligible: Sequence[bool]) -> list[int | None]:
     """Competition ranks (1, 1, 3, …) by decreasing value among the eligible entries; None for
     the others (upper bounds are not ranked against the strategies they bound)."""
