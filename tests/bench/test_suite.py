@@ -99,7 +99,7 @@ def test_suite_mistakes_are_one_line_errors(capsys, tmp_path, args, message):
     assert err.count("\n") == 1 and message in err and "Traceback" not in err
 
 
-def test_ray_missing_is_a_one_line_error(capsys, tmp_path, monkeypatch):
+def test_ray_missing_is_a_one_line_error(capsys, tmp_path, monkeypatch, shared_cache):
     import builtins
 
     real = builtins.__import__
@@ -110,7 +110,6 @@ def test_ray_missing_is_a_one_line_error(capsys, tmp_path, monkeypatch):
         return real(name, *a, **kw)
 
     monkeypatch.setattr(builtins, "__import__", no_ray)
-    monkeypatch.setenv("GLOWSIM_CACHE", str(_cache()))
     assert main([*SUITE_ARGS, "--executor", "ray", "--strategy", "default",
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
@@ -118,30 +117,24 @@ def test_ray_missing_is_a_one_line_error(capsys, tmp_path, monkeypatch):
 
 
 # ------------------------------------------------------------------ the suite, local and Ray
-_SHARED: dict[str, Path] = {}
-
-
-def _cache() -> Path:
+@pytest.fixture(scope="module")
+def suite_cache(tmp_path_factory) -> Path:
     """One render cache for this module's runs (the suite's views are rendered once)."""
-    if "cache" not in _SHARED:
-        import tempfile
-
-        _SHARED["cache"] = Path(tempfile.mkdtemp(prefix="glowsim-suite-cache-"))
-    return _SHARED["cache"]
+    return tmp_path_factory.mktemp("suite-cache")
 
 
 @pytest.fixture
-def shared_cache(monkeypatch):
-    monkeypatch.setenv("GLOWSIM_CACHE", str(_cache()))
-    return _cache()
+def shared_cache(monkeypatch, suite_cache):
+    monkeypatch.setenv("GLOWSIM_CACHE", str(suite_cache))
+    return suite_cache
 
 
 @pytest.fixture(scope="module")
-def local_run(tmp_path_factory):
+def local_run(tmp_path_factory, suite_cache):
     """`glowsim bench --suite severe --protocol ci` with the local executor."""
     out = tmp_path_factory.mktemp("suite") / "local"
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("GLOWSIM_CACHE", str(_cache()))
+        mp.setenv("GLOWSIM_CACHE", str(suite_cache))
         assert main([*SUITE_ARGS, "--out", str(out)]) == 0
     return out
 
