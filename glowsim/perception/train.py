@@ -383,8 +383,6 @@ def train_flow(data_dir: Path, out_dir: Path | None = None, *, detector_path: Pa
     training distribution); the held-out log-likelihood stays that of `data_dir`'s validation split."""
     from glowsim.perception.weights import load_detector
 
-    if photometric not in PHOTOMETRIC:
-        raise UserError(f"unknown --photometric {photometric!r}", f"choose one of {', '.join(PHOTOMETRIC)}")
     out, dev = _setup(out_dir, tiny, threads, device)
     data_dir = Path(data_dir)
     data = _data_entry(data_dir)
