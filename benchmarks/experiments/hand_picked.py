@@ -95,6 +95,8 @@ def main() -> None:
     ap.add_argument("--views", type=int, default=20, help="first N views of the protocol")
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--grid", action="store_true", help="the settings of GRID, and detectability")
+    ap.add_argument("--grid-wb", default="", metavar="K,K,...",
+                    help="with --grid: also every white balance (kelvin) listed, e.g. 2800,3400,4600,6500")
     ap.add_argument("--out", type=Path, default=Path("out/hand_picked.json"))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--detector", type=Path, default=None, help="detector weights (default: shipped)")
@@ -125,6 +127,12 @@ def main() -> None:
     coco = read_annotations(render_dir)
     categories = [c["name"] for c in sorted(coco["categories"], key=lambda c: c["id"])]
     settings = dict(parse_set(s) for s in args.sets) if args.sets else (GRID if args.grid else HAND_PICKED)
+    if args.grid and args.grid_wb:
+        try:
+            kelvins = [int(k) for k in args.grid_wb.split(",")]
+        except ValueError:
+            raise SystemExit(f"--grid-wb {args.grid_wb!r}: write kelvins as K,K,..., e.g. 2800,4600") from None
+        settings = {f"{n} wb{k}": {**o, "white_balance": k} for n, o in GRID.items() for k in kelvins}
     settings = {"default": {}, **settings}
     config = preset(protocol.sensor.preset)
     if args.sensor:
