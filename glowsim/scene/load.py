@@ -100,7 +100,7 @@ def _fov_from_sensor(root: ET.Element) -> float | None:
 
 
 FAMILY_PREFIXES = {"family": "train", "family-ood": "ood", "family-dim": "dim",
-                   "family-lamp": "lamp"}
+                   "family-lamp": "lamp", "family-general": "general"}
 
 
 def resolve_scene_arg(scene: Path | str) -> Path:
