@@ -27,6 +27,7 @@ import json
 import math
 import shutil
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -341,9 +342,7 @@ def lighting_counts(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Images per lighting kind and the fraction of images of the benchmark's condition."""
     from glowsim.scene.family_draw import SEVERE_CONTRAST
 
-    kinds: dict[str, int] = {}
-    for r in records:
-        kinds[r.get("lighting", "?")] = kinds.get(r.get("lighting", "?"), 0) + 1
+    kinds = Counter(r.get("lighting", "?") for r in records)
     severe = sum(1 for r in records if r.get("emitter_contrast", 0.0) >= SEVERE_CONTRAST)
     return {"images": dict(sorted(kinds.items())), "severe_images": severe,
             "severe_fraction": round(severe / max(1, len(records)), 4),
@@ -493,7 +492,7 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                         + (f" --metering {metering}" if metering else "")
                         + (f" --radius {cfg.radius[0]:g},{cfg.radius[1]:g}"
                            f" --elevation {cfg.elevation[0]:g},{cfg.elevation[1]:g}"
-                           if "radius" in cfg.to_dict() or "elevation" in cfg.to_dict() else "")
+                           if {"radius", "elevation"} & cfg.to_dict().keys() else "")
                         + (f" --gain-trade {cfg.gain_trade:g}" if cfg.gain_trade else "")),
             "perturbations": [list(p) for p in PERTURBATIONS], "lighting": lighting_counts(records),
             "seconds": round(time.time() - t0, 1)}

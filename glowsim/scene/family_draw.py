@@ -44,9 +44,6 @@ KELVIN_RANGE = (2700.0, 6500.0)
 #: Shape id of the ``lamp`` variant's tube lamp: scenery, never a box.
 LAMP_ID = "lamp"
 LAMP_MESH = "lamp_tube"
-#: Room-light range (irradiance at the table centre) of each variant.
-_ROOM_RANGE = {"train": ROOM_IRRADIANCE, "ood": ROOM_IRRADIANCE, "dim": DIM_IRRADIANCE,
-               "lamp": LAMP_ROOM_IRRADIANCE}
 
 # ------------------------------------------------------------------ the general (COCO-like) family
 #: The ``general`` variant's kinds of lighting and their probabilities (docs/perception.md, "The
@@ -67,9 +64,19 @@ DARK_ROOM_IRRADIANCE = (0.05, 1.0)
 #: The window: irradiance it gives the table centre, and its colour temperatures (daylight).
 WINDOW_IRRADIANCE = (60.0, 400.0)
 DAYLIGHT_KELVIN = (5000.0, 6500.0)
+#: Room-light range (irradiance at the table centre) of each lighting: a variant's own name for
+#: the variants other than ``general``, whose kinds (GENERAL_KINDS) have theirs (the window its own).
+_ROOM_RANGE = {"train": ROOM_IRRADIANCE, "ood": ROOM_IRRADIANCE, "dim": DIM_IRRADIANCE,
+               "lamp": LAMP_ROOM_IRRADIANCE, "room": ROOM_IRRADIANCE,
+               "lamp_lit": ROOM_IRRADIANCE, "lamp_dark": DARK_ROOM_IRRADIANCE}
 
 
 # --------------------------------------------------------------------------------------- colours
+def luminance(c) -> float:
+    """Rec. 709 luminance of a linear RGB triple (a tuple or an array of three)."""
+    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+
+
 def hsv(h: float, s: float, v: float) -> Colour:
     """RGB of a hue (turns), saturation and value, all in [0, 1]."""
     h = (h % 1.0) * 6.0
@@ -86,8 +93,7 @@ def kelvin_tint(kelvin: float) -> Colour:
     g = (0.3900815787 * math.log(t) - 0.6318414437) if t <= 66 else 1.1298908609 * (t - 60) ** -0.0755148492
     b = 1.0 if t >= 66 else (0.0 if t <= 19 else 0.5432067891 * math.log(t - 10) - 1.1962540891)
     rgb = np.clip(np.array([r, g, b]), 0.0, 1.0)
-    lum = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
-    return tuple(float(x) for x in rgb / lum)
+    return tuple(float(x) for x in rgb / luminance(rgb))
 
 
 def _colour(rgb: np.ndarray) -> Colour:
@@ -243,7 +249,7 @@ def _lights(rng: np.random.Generator, ood: bool, irradiance: tuple[float, float]
         radiance = target_e * dist2 / (w * d) / n_lights
         if ood:
             color = np.array(hsv(u(), 0.6 + 0.35 * u(), 1.0))
-            color = color / (0.2126 * color[0] + 0.7152 * color[1] + 0.0722 * color[2])
+            color = color / luminance(color)
         else:
             color = np.array(kelvin_tint(_kelvin(rng)))
         lights.append(CeilingLight(
@@ -282,11 +288,6 @@ def _window(rng: np.random.Generator) -> tuple[float, tuple[CeilingLight, ...]]:
                          origin=(ox, oy, h), radiance=_colour(color * radiance))
     ambient = target_e * (0.05 + 0.15 * u()) / math.pi
     return ambient, (light,)
-
-
-#: Room-light range of each lighting kind of the ``general`` family (the window has its own).
-_GENERAL_ROOM = {"room": ROOM_IRRADIANCE, "lamp_lit": ROOM_IRRADIANCE, "dim": DIM_IRRADIANCE,
-                 "lamp_dark": DARK_ROOM_IRRADIANCE}
 
 
 def _walls(rng: np.random.Generator) -> tuple[Wall, ...]:
@@ -364,7 +365,7 @@ def draw_family_scene(seed: int, variant: str, classes: tuple[str, ...] = DEFAUL
     if lighting == "window":
         ambient, lights = _window(rng)
     else:
-        ambient, lights = _lights(rng, ood, _GENERAL_ROOM.get(lighting) or _ROOM_RANGE[variant])
+        ambient, lights = _lights(rng, ood, _ROOM_RANGE[lighting])
     walls = _walls(rng) if ood else ()
 
     # materials in XML order (the placements' order): objects, distractors, the lamp
@@ -385,11 +386,6 @@ def draw_family_scene(seed: int, variant: str, classes: tuple[str, ...] = DEFAUL
 
 
 # ------------------------------------------------------------------- the benchmark's condition
-def luminance(c: Colour) -> float:
-    """Rec. 709 luminance of a linear RGB triple."""
-    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
-
-
 def table_irradiance(scene: FamilyScene) -> float:
     """The room's irradiance (luminance units) at the table centre: each rectangular light as a
     small source, E = Y(L) w d cos(theta) / d^2 (it faces the centre; theta from the table's
