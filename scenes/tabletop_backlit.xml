@@ -21,7 +21,7 @@
 -->
 <scene version="3.0.0">
     <default name="ambient" value="0.02"/>
-    <default name="lamp_radiance" value="515.8, 111.3, 131.2"/>
+    <default name="lamp_radiance" value="561.5, 115.2, 152.1"/>
 
     <!-- ambient: a dark room; the only other light is the lamp. The low sampling weight spends
          most light samples on the lamp (the noisy part; the ambient is found by BSDF sampling)

@@ -50,6 +50,7 @@ from glowsim.sensor.params import CameraParams  # noqa: E402
 from glowsim.sensor.presets import preset  # noqa: E402
 from glowsim.sensor.stats import HALO_RINGS_PX, image_stats, summarise, summarise_halo  # noqa: E402
 
+SCENE = REPO / "scenes" / "tabletop_backlit.xml"
 REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit" / "default_options"
 AUTO_REFERENCE = REFERENCE.parent / "auto_exposure"
 AUTO_README = {"mean_y": 109.3, "frac_clipped": 0.080, "frac_dark": 0.036, "red_green": 1.04,
@@ -232,11 +233,14 @@ def fit_colour(views: list[View], ref: dict[str, float], c: dict[str, float], ma
     return dict(c, lamp_colour_raw=(round(math.exp(res.x[0]), 4), 1.0, round(math.exp(res.x[1]), 4)))
 
 
-def lamp_rgb(values: dict) -> tuple[float, float, float]:
+def lamp_rgb(values: dict, base: tuple[float, float, float] = (1.0, 1.0, 1.0)
+             ) -> tuple[float, float, float]:
     """The scene's lamp radiance (linear sRGB, as `<default name="lamp_radiance">`) whose light has
-    the fitted raw colour: M⁻¹ · diag(colour) · M · 1, times the fitted radiance."""
+    the fitted raw colour: M⁻¹ · diag(colour) · M · base, times the fitted radiance. ``base`` is the
+    lamp the renders had per unit of the fit's lamp part: grey for a grey-lamp render, the scene's
+    own colour for a render of the scene as it ships."""
     m = np.asarray(preset("d435").isp.camera_matrix, dtype=np.float64)
-    raw = np.asarray(values.get("lamp_colour_raw", (1.0, 1.0, 1.0))) * (m @ np.ones(3))
+    raw = np.asarray(values.get("lamp_colour_raw", (1.0, 1.0, 1.0))) * (m @ np.asarray(base, dtype=np.float64))
     rgb = np.linalg.solve(m, raw) * values["lamp_radiance"]
     return tuple(float(v) for v in rgb)
 
@@ -277,14 +281,13 @@ def paper_band() -> dict[str, tuple[float, float]]:
     return {"radius": tuple(views.radius_m), "elevation_deg": tuple(views.elevation_deg)}
 
 
-def render_pair(work: Path, views: int, spp: int, seed: int, scene_lamp: bool = False
-                ) -> tuple[Path, Path]:
+def render_pair(work: Path, views: int, spp: int, seed: int, scene_lamp: bool = False,
+                scene: Path = SCENE) -> tuple[Path, Path]:
     """The views with the lamp and without it. For a fit the lamp is grey, of known radiance (the
     fit scales its light per raw channel: the lamp's colour); with `scene_lamp` it is the scene's
     own calibrated lamp (to check the calibration on the scene as it ships, `--no-fit`)."""
     from glowsim.scene.render import render_scene
 
-    scene = REPO / "scenes" / "tabletop_backlit.xml"
     band = paper_band()
     params = {} if scene_lamp else {"lamp_radiance": GREY_LAMP}
     lit = render_scene(scene, work / ("lit_scene" if scene_lamp else "lit"), views=views, seed=seed,
@@ -375,6 +378,8 @@ def main() -> None:
     src.add_argument("--render-views", type=int, help="render this many views (twice) into --work")
     src.add_argument("--synthetic", type=int, help="use this many synthetic stand-in views")
     ap.add_argument("--ambient-render", type=Path, help="the same views rendered with lamp_radiance=0")
+    ap.add_argument("--scene", type=Path, default=SCENE,
+                    help="the scene to render (default: the benchmark scene; others for ablations)")
     ap.add_argument("--work", type=Path, default=REPO / "out" / "calibration")
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--seed", type=int, default=2024)
@@ -409,7 +414,9 @@ def main() -> None:
           f"{ref['frac_clipped']:.4f}, dark {ref['frac_dark']:.4f}, median Y {ref['median_y']:.1f}, "
           f"std Y {ref['std_y']:.1f} (README: {README_STATS})")
 
-    scene = REPO / "scenes" / "tabletop_backlit.xml"
+    scene = args.scene
+    if not scene.is_file():
+        sys.exit(f"calibrate: no scene file {scene}; pass an existing Mitsuba XML with --scene")
     source: dict = {}
     if args.synthetic:
         from glowsim.sensor.synthetic import backlit_hdr
@@ -423,7 +430,7 @@ def main() -> None:
         render_dir, ambient_dir = args.render, args.ambient_render
         if args.render_views:
             render_dir, ambient_dir = render_pair(args.work, args.render_views, args.spp, args.seed,
-                                                  scene_lamp=args.no_fit)
+                                                  scene_lamp=args.no_fit, scene=scene)
         hdrs, metas = load_hdrs(render_dir, args.views)
         lamp0 = lamp_scale(str(metas[0].get("params", {}).get("lamp_radiance",
                                                                scene_lamp_radiance(scene))))
@@ -501,10 +508,8 @@ def main() -> None:
         print("wrote the calibrated constants into glowsim/sensor/presets.py")
     if not args.no_fit:
         scene_lamp = [float(v) for v in scene_lamp_radiance(scene).split(",")]
-        if lamp0 == 1.0 and len(scene_lamp) == 3:     # the scene's own lamp, as rendered: scale it
-            rgb = ", ".join(f"{values['lamp_radiance'] * v:.4g}" for v in scene_lamp)
-        else:
-            rgb = ", ".join(f"{v:.4g}" for v in lamp_rgb(values))
+        own = lamp0 == 1.0 and len(scene_lamp) == 3    # the scene's own lamp, as rendered
+        rgb = ", ".join(f"{v:.4g}" for v in lamp_rgb(values, tuple(scene_lamp) if own else (1.0, 1.0, 1.0)))
         print(f'set the scene\'s lamp: <default name="lamp_radiance" value="{rgb}"/>')
         if abs(values.get("ambient_scale", 1.0) - 1.0) > 0.005:
             print(f"scale the scene's ambient by {values['ambient_scale']:.4g}")

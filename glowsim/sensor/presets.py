@@ -17,10 +17,10 @@ from glowsim.sensor.optics import OpticsConfig
 from glowsim.sensor.pixel import PixelConfig
 
 # ---- calibrated constants (benchmarks/calibration/calibrate.py --write-preset rewrites this block)
-D435_RADIOMETRIC_CONSTANT = 1937.78
-D435_GLARE_FRACTION = 0.462316
-D435_GLARE_EXPONENT = 3
-D435_GLARE_CORE_PX = 40
+D435_RADIOMETRIC_CONSTANT = 1768.68
+D435_GLARE_FRACTION = 0.457724
+D435_GLARE_EXPONENT = 5
+D435_GLARE_CORE_PX = 120
 D435_GAMMA_REFERENCE = 3
 D435_GLARE_TINT = (1, 1, 1)
 # ---- end of calibrated constants

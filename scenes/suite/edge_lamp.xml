@@ -13,7 +13,7 @@
 -->
 <scene version="3.0.0">
     <default name="ambient" value="0.02" />
-    <default name="lamp_radiance" value="515.8, 111.3, 131.2" />
+    <default name="lamp_radiance" value="561.5, 115.2, 152.1" />
     <emitter type="constant" id="ambient_light">
         <rgb name="radiance" value="$ambient" />
         <float name="sampling_weight" value="0.1" />

@@ -3,7 +3,9 @@ benchmark's condition (docs/perception.md, "The training distribution")."""
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +16,8 @@ from glowsim.scene.family_draw import (GENERAL_KINDS, SEVERE_CONTRAST, SEVERE_MA
                                        emitter_contrast, is_severe, luminance, table_irradiance)
 
 N = 240
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -59,13 +63,16 @@ def test_never_the_benchmark_lamp_or_table(members):
 
 
 def test_the_benchmark_scene_is_severe_by_the_rule():
-    """The rule's number applied to the benchmark scene's own defaults (lamp radiance
-    515.8, 111.3, 131.2; ambient 0.02): ~1e4, far above the threshold."""
-    bench = FamilyScene(seed=0, variant="x", layout="x", room=Room(0.02, ()), lights=(),
+    """The rule's number applied to the benchmark scene's own defaults (its lamp radiance and
+    ambient, read from the file): ~1e4, far above the threshold."""
+    text = (REPO / "scenes" / "tabletop_backlit.xml").read_text()
+    lamp = tuple(float(v) for v in re.search(r'name="lamp_radiance" value="([^"]+)"', text).group(1).split(","))
+    ambient = float(re.search(r'name="ambient" value="([^"]+)"', text).group(1))
+    bench = FamilyScene(seed=0, variant="x", layout="x", room=Room(ambient, ()), lights=(),
                         table=None, objects=(), distractors=(), lamp=None)
     e = table_irradiance(bench)
-    assert e == pytest.approx(math.pi * 0.02)
-    assert math.pi * luminance((515.8, 111.3, 131.2)) / e > 50 * SEVERE_CONTRAST
+    assert e == pytest.approx(math.pi * ambient)
+    assert math.pi * luminance(lamp) / e > 50 * SEVERE_CONTRAST
 
 
 @pytest.mark.parametrize("images,seed", [(4000, 4), (160, 7)])

@@ -71,3 +71,16 @@ def test_the_script_runs_end_to_end_on_a_stand_in(tmp_path, monkeypatch):
     assert result["reference_auto"]["images"] == 83
     rows = {(r["condition"], r["statistic"]) for r in result["table"]}
     assert ("auto", "red_green") in rows and ("default", "halo 0-8 px") in rows
+
+
+def test_lamp_rgb_scales_the_renders_own_lamp():
+    """The scene value the script prints: the render's lamp (grey, or the scene's own colour) times
+    the fitted level, recoloured by the fitted raw factors; a raw factor of 1 keeps the colour."""
+    cal = _load()
+    own = (515.8, 111.3, 131.2)
+    assert cal.lamp_rgb({"lamp_radiance": 1.1}, own) == pytest.approx(tuple(1.1 * v for v in own), rel=1e-6)
+    assert cal.lamp_rgb({"lamp_radiance": 50.0}) == pytest.approx((50.0, 50.0, 50.0), rel=1e-6)
+    m = np.asarray(cal.preset("d435").isp.camera_matrix)
+    redder = cal.lamp_rgb({"lamp_radiance": 1.0, "lamp_colour_raw": (1.2, 1.0, 0.9)}, own)
+    raw0, raw1 = m @ np.asarray(own), m @ np.asarray(redder)
+    assert raw1 / raw0 == pytest.approx((1.2, 1.0, 0.9), rel=1e-6)

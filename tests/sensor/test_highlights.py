@@ -56,7 +56,9 @@ def test_without_desaturation_the_partly_clipped_patch_takes_a_false_colour():
     no_glare = preset("d435").replace(**{"optics.glare": False})
     off = Camera(no_glare.replace(**{"isp.highlight_desaturation": False}))
     on = Camera(no_glare)
-    hdr = _lamp_hdr(level=40.0)   # blue clips at the default options, red and green do not
+    # blue clips at the default options, red and green do not (level scaled with the calibrated
+    # radiometric constant, so the regime stays the same when the preset is recalibrated)
+    hdr = _lamp_hdr(level=40.0 * 1937.78 / no_glare.pixel.radiometric_constant)
     p = D.replace(exposure=166, gain=64)
     a = off.capture(off.prepare(hdr), p, seed=0).images[0][:, 28:36, 28:36].double().mean((1, 2))
     b = on.capture(on.prepare(hdr), p, seed=0).images[0][:, 28:36, 28:36].double().mean((1, 2))

@@ -1,0 +1,56 @@
+"""How much of the scene shows through the glare, as the glare fraction varies (docs/sensor-model.md,
+"What still disagrees").
+
+    python benchmarks/calibration/detail_vs_glare.py --render out/calibration/lit_scene \
+        --ambient-render out/calibration/ambient [--views 12] [--eta 0.46 0.2 0.05]
+
+Re-runs the sensor on the calibration views with the calibrated constants (the preset, the scene's
+lamp) and only the glare fraction η changed, and prints the default-option statistics against the
+real captures': `detail` (visible structure through the veil) reaches the real value only at an η
+at which the frame is far too dark and its halo far too weak. The renders are those of
+`calibrate.py --render-views 24 --spp 16 --seed 2024 --work out/calibration --no-fit`.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import calibrate as C  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--render", type=Path, required=True, help="the calibration views, the scene's lamp on")
+    ap.add_argument("--ambient-render", type=Path, required=True, help="the same views, lamp off")
+    ap.add_argument("--views", type=int, default=12)
+    ap.add_argument("--eta", type=float, nargs="+", default=[0.46, 0.3, 0.2, 0.1, 0.05])
+    args = ap.parse_args()
+    for p in (args.render, args.ambient_render):
+        if not p.is_dir():
+            sys.exit(f"detail_vs_glare: no render folder {p}; render it with calibrate.py (see --help)")
+    ref = C.measure(C.reference_images(C.REFERENCE))
+    hdrs, metas = C.load_hdrs(args.render, args.views)
+    ambients = C.load_hdrs(args.ambient_render, args.views)[0]
+    focal = [m["intrinsics"]["fx"] * h.shape[1] / m["intrinsics"]["width"] for m, h in zip(metas, hdrs)]
+    d = C.preset("d435")
+    views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
+    base = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
+            "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint)}
+    print(f"{len(hdrs)} views; the preset: eta {d.optics.glare_fraction:.3f}, beta {d.optics.glare_exponent}, "
+          f"core {d.optics.glare_core_px} px ({dataclasses.asdict(d.optics)['glare_fraction']:.3f})")
+    print("| glare fraction | detail | mean Y | blown out | dark | halo rings (median luma) |")
+    print("|---|---|---|---|---|---|")
+    print(f"| real | {ref['detail']:.2f} | {ref['mean_y']:.1f} | {ref['frac_clipped']:.3f} | "
+          f"{ref['frac_dark']:.3f} | {[round(h) for h in ref['halo']]} |")
+    for eta in args.eta:
+        s = C.stats_of(views, dict(base, glare_fraction=eta))
+        print(f"| {eta:.2f} | {s['detail']:.2f} | {s['mean_y']:.1f} | {s['frac_clipped']:.3f} | "
+              f"{s['frac_dark']:.3f} | {[round(h) for h in s['halo']]} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,340 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!--
+  ABLATION of the benchmark scene (docs/sensor-model.md, "What still disagrees"): the benchmark
+  scene, scenes/tabletop_backlit.xml, inside a closed room whose ceiling and walls return the
+  lamp's light. Not a benchmark scene; it tests whether the room is the light the simulated
+  objects lack. Everything else is the benchmark scene's, unchanged.
+
+  glowsim benchmark scene: a cluttered table in a dark room, backlit by a strong fluorescent lamp
+  lying on the table among the objects and shining up at the wrist camera (after Lind et al.,
+  "Making the Flow Glow", IROS 2024). Convention: docs/scene-authoring.md (metres, +z up, table top
+  z = 0, clutter around the origin; object ids are class names, `class__tag` for a second instance).
+
+  The lamp and the layout follow the real captures (../shared/reference/d435-backlit/; how they
+  were measured: docs/scene-authoring.md, "The benchmark scene"): a white housing with rounded
+  ends, 36 x 8.5 cm, with an opal diffuser 25 x 5.5 cm over the tube on top; the apple and the
+  mouse right beside it, the book, fork, banana, cup, spoon and scissors further out, marker
+  boards and wooden blocks as distractors.
+
+  Parameters (pass them with glowsim; only these are accepted):
+    ambient        grey radiance of the weak ambient light of a room with blacked-out windows
+    lamp_radiance  radiance of the lamp's diffuser, linear sRGB (calibrated with the sensor model,
+                   benchmarks/calibration/calibrate.py: its level from the real captures'
+                   brightness and halo, its colour from their pink cast under the camera's fixed
+                   4600 K white balance; a grey value is accepted too)
+  No sensor and no integrator: glowsim builds each view's sensor and path tracer.
+-->
+<scene version="3.0.0">
+    <default name="ambient" value="0.02"/>
+    <default name="lamp_radiance" value="515.8, 111.3, 131.2"/>
+
+    <!-- ======================================================================== scenery -->
+    <shape type="rectangle" id="table">
+        <transform name="to_world">
+            <scale x="0.6" y="0.4" z="1"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.35"/>
+            <!-- one texture tile is 40 x 40 cm: four 10 cm planks -->
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/table_wood.png"/>
+                <transform name="to_uv">
+                    <scale x="3" y="2"/>
+                </transform>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <!-- the room the lamp shines into: a lab of 6 x 5 m, its floor 0.75 m below the table top and
+         its ceiling 2.7 m above the floor, with reflectances at the low end of what lighting
+         guides give a room's surfaces (EN 12464-1: ceiling 0.7-0.9, walls 0.5-0.8, floor
+         0.2-0.4). Its ceiling and walls return the lamp's light onto the table, and emit the
+         room's own weak light (`ambient`; it replaces the benchmark's constant environment, which
+         a closed room would block). -->
+    <bsdf type="twosided" id="ceiling_paint">
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.7"/>
+        </bsdf>
+    </bsdf>
+    <bsdf type="twosided" id="wall_paint">
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.5"/>
+        </bsdf>
+    </bsdf>
+    <shape type="rectangle" id="floor">
+        <transform name="to_world">
+            <scale x="3" y="2.5" z="1"/>
+            <translate z="-0.75"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.2"/>
+        </bsdf>
+    </shape>
+    <shape type="rectangle" id="ceiling">
+        <transform name="to_world">
+            <scale x="3" y="2.5" z="1"/>
+            <rotate x="1" angle="180"/>
+            <translate z="1.95"/>
+        </transform>
+        <ref id="ceiling_paint"/>
+        <emitter type="area">
+            <rgb name="radiance" value="$ambient"/>
+            <float name="sampling_weight" value="0.02"/>
+        </emitter>
+    </shape>
+    <shape type="rectangle" id="wall_east">
+        <transform name="to_world">
+            <scale x="1.35" y="2.5" z="1"/>
+            <rotate y="1" angle="-90"/>
+            <translate x="3" z="0.6"/>
+        </transform>
+        <ref id="wall_paint"/>
+        <emitter type="area">
+            <rgb name="radiance" value="$ambient"/>
+            <float name="sampling_weight" value="0.02"/>
+        </emitter>
+    </shape>
+    <shape type="rectangle" id="wall_west">
+        <transform name="to_world">
+            <scale x="1.35" y="2.5" z="1"/>
+            <rotate y="1" angle="90"/>
+            <translate x="-3" z="0.6"/>
+        </transform>
+        <ref id="wall_paint"/>
+        <emitter type="area">
+            <rgb name="radiance" value="$ambient"/>
+            <float name="sampling_weight" value="0.02"/>
+        </emitter>
+    </shape>
+    <shape type="rectangle" id="wall_north">
+        <transform name="to_world">
+            <scale x="3" y="1.35" z="1"/>
+            <rotate x="1" angle="90"/>
+            <translate y="2.5" z="0.6"/>
+        </transform>
+        <ref id="wall_paint"/>
+        <emitter type="area">
+            <rgb name="radiance" value="$ambient"/>
+            <float name="sampling_weight" value="0.02"/>
+        </emitter>
+    </shape>
+    <shape type="rectangle" id="wall_south">
+        <transform name="to_world">
+            <scale x="3" y="1.35" z="1"/>
+            <rotate x="1" angle="-90"/>
+            <translate y="-2.5" z="0.6"/>
+        </transform>
+        <ref id="wall_paint"/>
+        <emitter type="area">
+            <rgb name="radiance" value="$ambient"/>
+            <float name="sampling_weight" value="0.02"/>
+        </emitter>
+    </shape>
+
+    <!-- the lamp, lying on the table along x at the origin: housing (scenery) and diffuser (the
+         emitter; its mesh is in the housing's frame, so both take the same transform) -->
+    <shape type="ply" id="lamp_housing">
+        <string name="filename" value="meshes/lamp_housing.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="0"/>
+        </transform>
+        <bsdf type="plastic">
+            <rgb name="diffuse_reflectance" value="0.8, 0.8, 0.78"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="lamp">
+        <string name="filename" value="meshes/lamp_diffuser.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.85"/>
+        </bsdf>
+        <emitter type="area">
+            <rgb name="radiance" value="$lamp_radiance"/>
+        </emitter>
+    </shape>
+
+    <!-- distractors (scenery): two marker boards and two wooden blocks -->
+    <shape type="ply" id="marker_card">
+        <string name="filename" value="meshes/marker_card.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="-8"/>
+            <translate x="0.33" y="0.13" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/marker_card.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="marker_card_b">
+        <string name="filename" value="meshes/marker_card.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="5"/>
+            <translate x="-0.03" y="0.34" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/marker_card.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="wooden_block">
+        <string name="filename" value="meshes/wooden_block.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="25"/>
+            <translate x="0.36" y="-0.28" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/table_wood.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="wooden_block_b">
+        <string name="filename" value="meshes/wooden_block.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="70"/>
+            <translate x="-0.46" y="-0.06" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/table_wood.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <!-- ======================================================================== objects -->
+    <!-- right beside the lamp: the apple (north side) and the mouse (south side) -->
+    <shape type="ply" id="apple">
+        <string name="filename" value="meshes/apple.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="30"/>
+            <translate x="0.05" y="0.092" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.25"/>
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/apple.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="mouse">
+        <string name="filename" value="meshes/mouse.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="180"/>
+            <translate x="-0.07" y="-0.09" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.3"/>
+            <rgb name="diffuse_reflectance" value="0.03, 0.03, 0.035"/>
+        </bsdf>
+    </shape>
+
+    <!-- the rest of the clutter, further from the lamp -->
+    <shape type="ply" id="cup">
+        <string name="filename" value="meshes/cup.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="200"/>
+            <translate x="0.28" y="-0.13" z="0"/>
+        </transform>
+        <!-- glazed ceramic mug: smooth plastic over the glaze texture -->
+        <bsdf type="plastic">
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/cup.png"/>
+            </texture>
+            <float name="int_ior" value="1.5"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="banana">
+        <string name="filename" value="meshes/banana.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="10"/>
+            <translate x="-0.05" y="0.2" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.45"/>
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/banana.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="book">
+        <string name="filename" value="meshes/book.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="15"/>
+            <translate x="-0.25" y="-0.23" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.3"/>
+            <texture type="bitmap" name="diffuse_reflectance">
+                <string name="filename" value="textures/book_cover.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="fork">
+        <string name="filename" value="meshes/fork.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="172"/>
+            <translate x="0.08" y="-0.2" z="0"/>
+        </transform>
+        <bsdf type="roughconductor">
+            <string name="material" value="Al"/>
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.15"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="spoon">
+        <string name="filename" value="meshes/spoon.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="60"/>
+            <translate x="0.19" y="0.18" z="0"/>
+        </transform>
+        <bsdf type="roughconductor">
+            <string name="material" value="Al"/>
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.12"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="scissors">
+        <string name="filename" value="meshes/scissors.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="165"/>
+            <translate x="-0.33" y="0.08" z="0"/>
+        </transform>
+        <!-- blades and screw (mask 0) rough chromium; arms and rings (mask 1) red plastic -->
+        <bsdf type="blendbsdf">
+            <texture type="bitmap" name="weight">
+                <string name="filename" value="textures/scissors_material.png"/>
+                <string name="filter_type" value="nearest"/>
+                <boolean name="raw" value="true"/>
+            </texture>
+            <bsdf type="roughconductor">
+                <string name="material" value="Cr"/>
+                <string name="distribution" value="ggx"/>
+                <float name="alpha" value="0.12"/>
+            </bsdf>
+            <bsdf type="roughplastic">
+                <string name="distribution" value="ggx"/>
+                <float name="alpha" value="0.3"/>
+                <rgb name="diffuse_reflectance" value="0.45, 0.03, 0.03"/>
+            </bsdf>
+        </bsdf>
+    </shape>
+</scene>
