@@ -1,0 +1,35 @@
+"""The ablation scenes (scenes/ablations/) are the benchmark scene with one component changed; the
+documented ablation (docs/sensor-model.md, "What still disagrees") holds only while that is so."""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from glowsim.scene.load import read_spec
+
+REPO = Path(__file__).resolve().parents[2]
+ROOM = {"ceiling", "wall_east", "wall_west", "wall_north", "wall_south"}
+
+
+def _shapes(path: Path) -> dict[str, str]:
+    root = ET.parse(path).getroot()
+    out = {}
+    for s in root.iter("shape"):
+        s.tail = None                  # the whitespace and comments after it are not the shape
+        out[s.get("id")] = ET.tostring(s, encoding="unicode")
+    return out
+
+
+def test_the_room_ablation_is_the_benchmark_scene_in_a_closed_room():
+    bench = _shapes(REPO / "scenes" / "tabletop_backlit.xml")
+    room_path = REPO / "scenes" / "ablations" / "backlit_room.xml"
+    room = _shapes(room_path)
+    assert set(room) == set(bench) | ROOM
+    # every shape of the benchmark but the floor (resized to the room) is the same XML
+    assert [k for k in bench if k != "floor" and room[k] != bench[k]] == []
+    root = ET.parse(room_path).getroot()
+    assert not [e for e in root.iter("emitter") if e.get("type") == "constant"]   # a closed room blocks it
+    walls = [s for s in root.iter("shape") if s.get("id") in ROOM]
+    assert all(s.find("emitter/rgb").get("value") == "$ambient" for s in walls)
+    spec = read_spec(room_path)
+    assert set(spec.defaults) == set(read_spec(REPO / "scenes" / "tabletop_backlit.xml").defaults)
