@@ -72,7 +72,8 @@ def test_tests_and_benchmarks_need_only_declared_packages():
         [r for e in RUNTIME_EXTRAS for r in project["optional-dependencies"][e]])
     test_extra = _dists(project["optional-dependencies"]["test"])
     local = {p.stem for p in (REPO / "tests").rglob("*.py")}   # helpers such as bench_fakes
-    used = third_party_imports(REPO / "benchmarks")
+    scripts = {p.stem for p in (REPO / "benchmarks").rglob("*.py")}  # a script's sibling import
+    used = third_party_imports(REPO / "benchmarks", scripts)
     for dist, files in third_party_imports(REPO / "tests", local).items():
         used.setdefault(dist, set()).update(files)
     undeclared = {d: sorted(files) for d, files in used.items() if d not in runtime | test_extra}

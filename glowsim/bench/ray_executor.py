@@ -3,7 +3,10 @@ actors, one per CPU of the cluster, each building the camera and the perception 
 
 What goes where:
 
-- The **driver** (the ``glowsim bench`` process) renders, plans the units (the protocol's groups,
+- **Renders** are Ray tasks too (:func:`ray_render_map`): the views missing from the driver's
+  render cache are cut into chunks of 8, each rendered by a task holding one CPU on any node,
+  and their files (HDR, instance ids, view metadata) come back to the driver's cache.
+- The **driver** (the ``glowsim bench`` process) plans the units (the protocol's groups,
   exactly as the local executor cuts them: ``glowsim.bench.worker.view_groups``), reads each
   group's views (HDR and focal length) and its render folder's annotations once, puts them in
   Ray's object store, and writes **every** file: the item images and the sealed item files, as
@@ -213,9 +216,45 @@ def run_units_ray(runs: Sequence[SceneRun], components: Components, factory: Com
             ray.shutdown()
 
 
-def _get(ray, ref, unit: Unit):
-    """A unit's files; an error of the unit itself (a UserError, a bug) is raised as it would be
-    by the local executor, a lost actor as one line."""
+def _render_task(fn, *args):
+    """One chunk of views rendered in a Ray worker that holds one CPU: Dr.Jit is held to one
+    thread, so the scheduler's one-task-per-CPU is what runs (renders with a fixed seed are the
+    same bits for any thread count, tests/bench/test_suite.py)."""
+    import drjit as dr
+
+    dr.set_thread_count(1)
+    return fn(*args)
+
+
+def ray_render_map(address: str | None, actors: int | None = None):
+    """A ``render_map`` for ``glowsim.scene.render.render_scene``: each chunk of missing views is a
+    Ray task on any node of the cluster (one CPU each, retried when its worker dies), and the
+    chunks' files come back to the driver, which puts them into its render cache. The nodes need
+    the scene and its assets at the same path (the same checkout), as for the units."""
+
+    def render_map(fn, calls):
+        ray = import_ray()
+        started = connect(address, num_cpus=actors)
+        try:
+            task = ray.remote(num_cpus=1, max_retries=MAX_TASK_RETRIES)(_render_task)
+            refs = [task.remote(fn, *call) for call in calls]
+            while refs:
+                (ref,), refs = ray.wait(refs, num_returns=1)
+                try:
+                    yield _result(ray, ref)
+                except ray.exceptions.WorkerCrashedError:
+                    raise UserError(f"a Ray worker died {MAX_TASK_RETRIES + 1} times rendering "
+                                    "views", "see the Ray logs (/tmp/ray/session_latest/logs); "
+                                    "views already rendered are cached, rerun to resume") from None
+        finally:
+            if started:
+                ray.shutdown()
+
+    return render_map
+
+
+def _result(ray, ref):
+    """A task's result; its own error (a UserError, a bug) raised as it would be here."""
     try:
         return ray.get(ref)
     except ray.exceptions.RayTaskError as exc:
@@ -223,6 +262,13 @@ def _get(ray, ref, unit: Unit):
         if isinstance(cause, UserError):
             raise UserError(cause.message, cause.hint) from None
         raise
+
+
+def _get(ray, ref, unit: Unit):
+    """A unit's files; an error of the unit itself (a UserError, a bug) is raised as it would be
+    by the local executor, a lost actor as one line."""
+    try:
+        return _result(ray, ref)
     except ray.exceptions.RayActorError:
         g = unit.group
         raise UserError(f"a Ray worker died {MAX_TASK_RETRIES + 1} times running {g.strategy} "

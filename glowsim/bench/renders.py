@@ -49,9 +49,12 @@ def renders_key(protocol: Protocol, scene_hash: str) -> str:
                        "render_seed": protocol.seed("render")})
 
 
-def ensure_renders(protocol: Protocol, scene: Path, scene_hash: str, progress: bool) -> Path:
+def ensure_renders(protocol: Protocol, scene: Path, scene_hash: str, progress: bool,
+                   render_map=None) -> Path:
     """The protocol's views of ``scene``, rendered through the render cache (only missing views
-    are rendered) into ``$GLOWSIM_CACHE/bench/renders/<key>``."""
+    are rendered) into ``$GLOWSIM_CACHE/bench/renders/<key>``; with ``render_map`` (see
+    ``glowsim.scene.render.render_scene``) the missing views are rendered wherever it sends them
+    (``--executor ray``: the cluster)."""
     out = cache_dir() / "bench" / "renders" / renders_key(protocol, scene_hash)[:20]
     problem = renders_problem(out)
     if problem is None:
@@ -69,7 +72,8 @@ def ensure_renders(protocol: Protocol, scene: Path, scene_hash: str, progress: b
     poses = sample_views(v.count, v.seed, radius=tuple(v.radius_m),
                          elevation_deg=tuple(v.elevation_deg))
     render_scene(scene, out, views=poses, seed=protocol.seed("render"), spp=r.spp,
-                 resolution=tuple(r.resolution), max_depth=r.max_depth, progress=progress)
+                 resolution=tuple(r.resolution), max_depth=r.max_depth, progress=progress,
+                 render_map=render_map)
     write_manifest(out)
     return out
 

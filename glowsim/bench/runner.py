@@ -75,7 +75,13 @@ def _plan(config: BenchConfig, scene_hash: str, built: Components) -> _Plan:
     run_id = identity_hash(identity)
     prepare_out(config.out, identity)
     if config.renders is None:
-        render_dir = ensure_renders(config.protocol, config.scene, scene_hash, config.progress)
+        render_map = None
+        if config.executor == "ray":                 # the views rendered on the cluster too
+            from glowsim.bench.ray_executor import ray_render_map
+
+            render_map = ray_render_map(config.address, config.jobs or None)
+        render_dir = ensure_renders(config.protocol, config.scene, scene_hash, config.progress,
+                                    render_map)
     else:
         render_dir = Path(config.renders)
     views = view_indices(render_dir)

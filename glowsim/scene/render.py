@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
@@ -27,7 +28,7 @@ from glowsim.errors import UserError
 from glowsim.imageio import write_exr, write_png
 from glowsim.io import atomic_path, ensure_writable_dir, write_bytes_atomic, write_json_atomic
 from glowsim.rng import render_sampler_seed
-from glowsim.scene.cache import RenderCache, render_key
+from glowsim.scene.cache import ENTRY_FILES, RenderCache, render_key
 from glowsim.scene.classes import DEFAULT_CLASSES
 from glowsim.scene.views import D435_FOV_X_DEG, Intrinsics, ViewPose, parse_resolution, sample_views
 
@@ -203,6 +204,33 @@ def _render_items(scene_path: str, settings: RenderSettings, items: list[tuple[d
     return done
 
 
+#: Views per chunk a remote renderer is sent (one scene load and JIT compile per chunk).
+REMOTE_CHUNK = 8
+
+
+def render_chunk(scene_path: str, settings: RenderSettings, items: list[tuple[dict, str, int]]
+                 ) -> list[tuple[str, dict[str, bytes]]]:
+    """Render (pose, key, seed) items into a scratch cache of this process and return each
+    entry's files as bytes, for a driver to put into its own cache: what a renderer on another
+    machine (``render_map``) does, with no file system shared with the driver. The scene file
+    and its assets must be at ``scene_path`` there too (the same checkout)."""
+    with tempfile.TemporaryDirectory(prefix="glowsim-render-") as tmp:
+        _render_items(scene_path, settings, items, tmp)
+        cache = RenderCache(Path(tmp))
+        return [(key, {name: (cache.entry_dir(key) / name).read_bytes() for name in ENTRY_FILES})
+                for _, key, _ in items]
+
+
+def _put_entry(cache: RenderCache, key: str, files: dict[str, bytes]) -> None:
+    stage = cache.staging_dir()
+    try:
+        for name in ENTRY_FILES:
+            (stage / name).write_bytes(files[name])
+        cache.put(key, stage)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
 def _worker_init() -> None:
     # Worker processes run one at a time; let Dr.Jit use every core.
     os.environ.setdefault("GLOWSIM_WORKER", "1")
@@ -219,11 +247,18 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
                  use_cache: bool = True, cache_root: Path | None = None,
                  recycle_every: int = 40, progress: bool = True,
                  radius: tuple[float, float] = (0.35, 0.60),
-                 elevation_deg: tuple[float, float] = (40.0, 85.0)) -> Path:
+                 elevation_deg: tuple[float, float] = (40.0, 85.0),
+                 render_map=None) -> Path:
     """Render `views` (a count, sampled from `seed`, or explicit poses) into `out_dir`.
 
     Writes `view_XXX/{hdr.exr, instances.png, meta.json}`, `annotations.json` (COCO) and
     `render.json` (the full configuration). Returns `out_dir`.
+
+    ``render_map(fn, calls)``, when given, renders the missing views elsewhere: it runs
+    ``fn(*call)`` for every call (``fn`` is :func:`render_chunk`; a call is one chunk of up to
+    ``REMOTE_CHUNK`` views) wherever it likes and yields each call's result as it comes back, in
+    any order; this process puts the returned files into its render cache. The bytes are those a
+    local render gives (tests/bench/test_suite.py).
     """
     from glowsim.scene.load import read_spec
     from glowsim.scene.variant import select_variant
@@ -255,20 +290,28 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
         if not use_cache or cache.get(key) is None:
             items.append((pose.to_dict(), key, vs))
     t0 = time.perf_counter()
-    _render_missing(spec.path, settings, items, cache, recycle_every, progress)
+    _render_missing(spec.path, settings, items, cache, recycle_every, progress, render_map)
     render_s = time.perf_counter() - t0
     _export(out, poses, keys, cache, settings, spec, render_s, len(items))
     return out
 
 
 def _render_missing(scene_path: Path, settings: RenderSettings, items: list, cache: RenderCache,
-                    recycle_every: int, progress: bool) -> None:
+                    recycle_every: int, progress: bool, render_map=None) -> None:
     from tqdm import tqdm
 
     if not items:
         return
     bar = tqdm(total=len(items), desc="render", unit="view", disable=not progress, leave=False)
     try:
+        if render_map is not None:
+            calls = [(str(scene_path), settings, items[i:i + REMOTE_CHUNK])
+                     for i in range(0, len(items), REMOTE_CHUNK)]
+            for entries in render_map(render_chunk, calls):
+                for key, files in entries:
+                    _put_entry(cache, key, files)
+                    bar.update(1)
+            return
         if len(items) <= recycle_every:
             _render_items(str(scene_path), settings, items, str(cache.root),
                           on_done=lambda: bar.update(1))

@@ -182,6 +182,33 @@ def test_ray_gives_the_bytes_of_the_local_executor(local_run, ray_cluster, share
     assert timing["executor"] == "ray"
 
 
+def _entries(cache: Path) -> dict[str, bytes]:
+    """The render cache's entry files (not its bookkeeping), by path inside the cache."""
+    return {str(p.relative_to(cache)): p.read_bytes() for p in (cache / "renders").rglob("*")
+            if p.is_file() and p.name in ("hdr.exr", "instances.png", "view.json")}
+
+
+def test_ray_renders_the_views_on_the_cluster_with_the_bytes_of_a_local_render(
+        local_run, ray_cluster, suite_cache, tmp_path, monkeypatch):
+    """An empty render cache: the views are rendered by Ray tasks (the driver's own renderer is
+    broken here, the workers' is not), and their files, the run's results included, are the bytes
+    the local executor's renders gave."""
+    import glowsim.scene.render as render
+
+    def not_here(*a, **kw):
+        raise AssertionError("the driver rendered a view itself")
+
+    monkeypatch.setattr(render, "_render_items", not_here)
+    fresh = tmp_path / "cache"
+    monkeypatch.setenv("GLOWSIM_CACHE", str(fresh))
+    out = tmp_path / "ray"
+    assert main([*SUITE_ARGS, "--executor", "ray", "--out", str(out)]) == 0
+    _same(local_run, out)
+    got, local = _entries(fresh), _entries(suite_cache)
+    assert len(got) == 3 * 12                       # 6 scenes x 2 views, three files each
+    assert {k: local.get(k) for k in got} == got
+
+
 def _unit_processes() -> list[int]:
     """Processes that are Ray actors running a unit now (Ray titles them ``ray::_Actor.run``)."""
     from glowsim.bench.ray_executor import actor_process_title
