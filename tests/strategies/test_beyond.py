@@ -145,9 +145,11 @@ def _frame(camera, scale, exposure):
 def test_controllers_brighten_a_dark_frame_and_darken_a_bright_one(name, camera):
     strategy = STRATEGIES.get(name)()
     dark_next, _ = strategy.step(_frame(camera, 1.0, 8), 8.0)
-    bright_next, _ = strategy.step(_frame(camera, 1.0, 5000), 5000.0)
+    bright = _frame(camera, 1.0, 10000)       # the option's maximum: more than half the frame clips
+    assert np.median(bright) > 0.99
+    bright_next, _ = strategy.step(bright, 10000.0)
     assert dark_next > 8.0
-    assert bright_next < 5000.0
+    assert bright_next < 10000.0
 
 
 def test_shim_metric_and_zhang_weights():
