@@ -3,7 +3,8 @@
   ABLATION of the benchmark scene (docs/sensor-model.md, "What still disagrees"): the benchmark
   scene, scenes/tabletop_backlit.xml, inside a closed room whose ceiling and walls return the
   lamp's light. Not a benchmark scene; it tests whether the room is the light the simulated
-  objects lack. Everything else is the benchmark scene's, unchanged.
+  objects lack. Everything else is the benchmark scene's, unchanged, as of the ablation (session
+  6, before the glare refit): its lamp_radiance is the value the benchmark scene had then.
 
   glowsim benchmark scene: a cluttered table in a dark room, backlit by a strong fluorescent lamp
   lying on the table among the objects and shining up at the wrist camera (after Lind et al.,
