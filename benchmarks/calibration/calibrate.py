@@ -256,6 +256,11 @@ def load_hdrs(folder: Path, limit: int | None) -> tuple[list[np.ndarray], list[d
     return [read_exr(d / "hdr.exr") for d in dirs], metas
 
 
+def focal_lengths(metas: list[dict], hdrs: list[np.ndarray]) -> list[float]:
+    """Each view's focal length in pixels at the width its HDR has (from its ``meta.json``)."""
+    return [m["intrinsics"]["fx"] * h.shape[1] / m["intrinsics"]["width"] for m, h in zip(metas, hdrs)]
+
+
 def scene_lamp_radiance(scene: Path) -> str:
     m = re.search(r'<default\s+name="lamp_radiance"\s+value="([^"]+)"', scene.read_text())
     if not m:
@@ -437,7 +442,7 @@ def main() -> None:
         ambients = load_hdrs(ambient_dir, args.views)[0] if ambient_dir else None
         if ambients is not None and len(ambients) != len(hdrs):
             sys.exit("calibrate: the two renders have different numbers of views")
-        focal = [m["intrinsics"]["fx"] * h.shape[1] / m["intrinsics"]["width"] for m, h in zip(metas, hdrs)]
+        focal = focal_lengths(metas, hdrs)
         source = {"render": str(render_dir), "ambient_render": str(ambient_dir) if ambient_dir else None,
                   "scene_hash": metas[0].get("scene_hash"), "spp": metas[0].get("spp"),
                   "views": len(hdrs), "scene_lamp_radiance": lamp0}

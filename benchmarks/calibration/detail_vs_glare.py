@@ -13,7 +13,6 @@ at which the frame is far too dark and its halo far too weak. The renders are th
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -35,13 +34,13 @@ def main() -> None:
     ref = C.measure(C.reference_images(C.REFERENCE))
     hdrs, metas = C.load_hdrs(args.render, args.views)
     ambients = C.load_hdrs(args.ambient_render, args.views)[0]
-    focal = [m["intrinsics"]["fx"] * h.shape[1] / m["intrinsics"]["width"] for m, h in zip(metas, hdrs)]
+    focal = C.focal_lengths(metas, hdrs)
     d = C.preset("d435")
     views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
     base = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
             "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint)}
     print(f"{len(hdrs)} views; the preset: eta {d.optics.glare_fraction:.3f}, beta {d.optics.glare_exponent}, "
-          f"core {d.optics.glare_core_px} px ({dataclasses.asdict(d.optics)['glare_fraction']:.3f})")
+          f"core {d.optics.glare_core_px} px")
     print("| glare fraction | detail | mean Y | blown out | dark | halo rings (median luma) |")
     print("|---|---|---|---|---|---|")
     print(f"| real | {ref['detail']:.2f} | {ref['mean_y']:.1f} | {ref['frac_clipped']:.3f} | "

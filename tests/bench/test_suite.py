@@ -20,6 +20,7 @@ from glowsim.bench.results import without_timings
 from glowsim.bench.suite import (load_suite, rank, scene_names, scene_protocol, suite_names)
 from glowsim.cli import main
 from glowsim.paths import REPO_ROOT
+from glowsim.scene.cache import ENTRY_FILES
 from glowsim.scene.classes import DEFAULT_CLASSES, parse_shape_id
 
 SUITE_ARGS = ["bench", "--suite", "severe", "--protocol", "ci", "--no-progress"]
@@ -185,7 +186,7 @@ def test_ray_gives_the_bytes_of_the_local_executor(local_run, ray_cluster, share
 def _entries(cache: Path) -> dict[str, bytes]:
     """The render cache's entry files (not its bookkeeping), by path inside the cache."""
     return {str(p.relative_to(cache)): p.read_bytes() for p in (cache / "renders").rglob("*")
-            if p.is_file() and p.name in ("hdr.exr", "instances.png", "view.json")}
+            if p.is_file() and p.name in ENTRY_FILES}
 
 
 def test_ray_renders_the_views_on_the_cluster_with_the_bytes_of_a_local_render(
