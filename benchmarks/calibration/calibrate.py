@@ -58,8 +58,9 @@ AUTO_README = {"mean_y": 109.3, "frac_clipped": 0.080, "frac_dark": 0.036, "red_
 README_STATS = {"mean_y": 79.6, "frac_clipped": 0.065, "frac_dark": 0.160}
 STATS = ("mean_y", "frac_clipped", "frac_dark")           # the three that must match within ±20 %
 WEIGHTS = {"mean_y": 1.0, "frac_clipped": 1.0, "frac_dark": 1.0, "median_y": 0.1, "std_y": 0.1}
-# `detail` (visible structure, glowsim.sensor.stats.detail) is reported, not fitted: with the
-# statistics above held, neither the glare nor the room's light moves it (docs/sensor-model.md)
+# `detail` (visible structure, glowsim.sensor.stats.detail) enters the loss only with
+# --fit-detail W: without it, the veil and the room's light trade against each other at the same
+# loss (the fit is degenerate in the ambient, docs/sensor-model.md)
 BETAS = (1.75, 2.0, 2.25, 2.5)                             # glare tail exponents tried
 CORES = (3.0,)                                             # glare core radii tried (px at 640)
 ETA_MAX = 0.5   # glare fraction bound: beyond it the "image" is mostly halo (the fit drifts there)
@@ -152,16 +153,18 @@ def stats_of(views: list[View], c: dict[str, float], auto: bool = False) -> dict
     return measure(simulate(views, c, auto))
 
 
-def loss_of(sim: dict, ref: dict) -> float:
+def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0) -> float:
     err = sum(w * math.log(max(sim[n], 1e-4) / ref[n]) ** 2 for n, w in WEIGHTS.items())
+    if detail_weight:
+        err += detail_weight * math.log(max(sim["detail"], 1e-4) / ref["detail"]) ** 2
     if sim.get("halo") and ref.get("halo"):
         err += HALO_WEIGHT * sum(math.log(max(a, 1.0) / b) ** 2 for a, b in zip(sim["halo"], ref["halo"]))
     return err
 
 
 def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, fit_gamma: bool,
-        start: dict[str, float], max_evals: int, fit_ambient: bool = False
-        ) -> tuple[dict[str, float], dict[str, float], float]:
+        start: dict[str, float], max_evals: int, fit_ambient: bool = False,
+        detail_weight: float = 0.0) -> tuple[dict[str, float], dict[str, float], float]:
     """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale]); returns
     constants, statistics, loss."""
     from scipy.optimize import minimize
@@ -180,7 +183,7 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
     def loss(z):
         c = unpack(z)
         s = stats_of(views, c)
-        err = loss_of(s, ref)
+        err = loss_of(s, ref, detail_weight)
         print(f"  K={c['radiometric_constant']:9.0f} eta={c['glare_fraction']:.3f} "
               f"gref={c['gamma_reference']:.2f} L={c['lamp_radiance']:7.2f} amb={c['ambient_scale']:.2f} "
               f"mean Y {s['mean_y']:5.1f} detail {s['detail']:.2f} "
@@ -201,7 +204,7 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
         steps.append(0.7)
     if fit_ambient:
         z0.append(math.log(start.get("ambient_scale", 1.0)))
-        bounds.append((math.log(1 / 30), math.log(30)))
+        bounds.append((math.log(1 / 30), math.log(100)))
         steps.append(0.7)
     simplex = np.vstack([z0] + [np.asarray(z0) + np.eye(len(z0))[i] * steps[i] for i in range(len(z0))])
     res = minimize(loss, z0, method="Nelder-Mead", bounds=bounds,
@@ -398,9 +401,13 @@ def main() -> None:
     ap.add_argument("--fit-gamma", action="store_true", help="fit isp.gamma_reference too")
     ap.add_argument("--fit-ambient", action="store_true",
                     help="fit the room's ambient light too (a factor on the scene's; needs --ambient-render)")
+    ap.add_argument("--fit-detail", type=float, default=0.0, metavar="W",
+                    help="weight of the detail statistic in the loss (default 0: reported only)")
     ap.add_argument("--no-tint", action="store_true", help="keep the lamp grey (no colour fit)")
     ap.add_argument("--start-from", type=Path, default=None,
                     help="start the fit from the lamp radiance and colour of an earlier result.json")
+    ap.add_argument("--start-all", action="store_true",
+                    help="with --start-from: start from its K, η and ambient factor too")
     ap.add_argument("--no-fit", action="store_true",
                     help="fit nothing: measure the preset and the scene as they are (table, figure)")
     ap.add_argument("--beta", type=float, nargs="+", default=None,
@@ -457,7 +464,9 @@ def main() -> None:
     if args.start_from:
         earlier = json.loads(args.start_from.read_text())["fitted"]
         start.update({k: (tuple(v) if isinstance(v, list) else v) for k, v in earlier.items()
-                      if k in ("lamp_radiance", "lamp_colour_raw")})
+                      if k in ("lamp_radiance", "lamp_colour_raw")
+                      or (args.start_all and k in ("radiometric_constant", "glare_fraction",
+                                                   "ambient_scale"))})
     best = None
     if args.no_fit:                 # evaluate the preset as it is: the table and the figure
         beta = d.optics.glare_exponent
@@ -465,14 +474,14 @@ def main() -> None:
         values = dict(start, glare_exponent=beta, glare_core_px=d.optics.glare_core_px,
                       glare_fraction=d.optics.glare_fraction, glare_tint=tuple(d.optics.glare_tint))
         sim = stats_of(views, values)
-        best = (values, sim, loss_of(sim, ref), views)
+        best = (values, sim, loss_of(sim, ref, args.fit_detail), views)
     grid = [] if args.no_fit else [(b, r) for b in (args.beta or BETAS) for r in (args.core_px or CORES)]
     for beta, core in grid:
         print(f"glare exponent {beta}, core {core} px:")
         views = split_views(hdrs, ambients, lamp0, focal, beta, core)
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, start, args.max_evals,
-                                args.fit_ambient and ambients is not None)
+                                args.fit_ambient and ambients is not None, args.fit_detail)
         values.update(glare_exponent=beta, glare_core_px=core)
         print(f"  -> loss {loss:.4f}")
         if best is None or loss < best[2]:
@@ -485,7 +494,7 @@ def main() -> None:
         beta, core = values["glare_exponent"], values["glare_core_px"]
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, values, args.max_evals // 2,
-                                args.fit_ambient and ambients is not None)
+                                args.fit_ambient and ambients is not None, args.fit_detail)
         values.update(glare_exponent=beta, glare_core_px=core)
     sim_imgs, auto_imgs = simulate(views, values), simulate(views, values, auto=True)
     sim, sim_auto = measure(sim_imgs), measure(auto_imgs)      # what the figure shows

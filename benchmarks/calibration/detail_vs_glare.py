@@ -9,10 +9,16 @@ lamp) and only the glare fraction η changed, and prints the default-option stat
 real captures': `detail` (visible structure through the veil) reaches the real value only at an η
 at which the frame is far too dark and its halo far too weak. The renders are those of
 `calibrate.py --render-views 24 --spp 16 --seed 2024 --work out/calibration --no-fit`.
+
+    python benchmarks/calibration/detail_vs_glare.py --render ... --ambient-render ... --jpeg 95
+
+also measures the preset's default and auto frames after a JPEG round trip at quality Q with
+4:2:0 chroma, as the real files were saved (their quantisation tables are libjpeg's at 95).
 """
 from __future__ import annotations
 
 import argparse
+import io
 import sys
 from pathlib import Path
 
@@ -27,6 +33,8 @@ def main() -> None:
     ap.add_argument("--ambient-render", type=Path, required=True, help="the same views, lamp off")
     ap.add_argument("--views", type=int, default=12)
     ap.add_argument("--eta", type=float, nargs="+", default=[0.46, 0.3, 0.2, 0.1, 0.05])
+    ap.add_argument("--jpeg", type=int, default=None, metavar="Q",
+                    help="instead: detail of the preset's frames before and after JPEG at quality Q")
     args = ap.parse_args()
     for p in (args.render, args.ambient_render):
         if not p.is_dir():
@@ -39,6 +47,9 @@ def main() -> None:
     views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
     base = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
             "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint)}
+    if args.jpeg:
+        jpeg_detail(views, dict(base, glare_fraction=d.optics.glare_fraction), args.jpeg)
+        return
     print(f"{len(hdrs)} views; the preset: eta {d.optics.glare_fraction:.3f}, beta {d.optics.glare_exponent}, "
           f"core {d.optics.glare_core_px} px")
     print("| glare fraction | detail | mean Y | blown out | dark | halo rings (median luma) |")
@@ -49,6 +60,28 @@ def main() -> None:
         s = C.stats_of(views, dict(base, glare_fraction=eta))
         print(f"| {eta:.2f} | {s['detail']:.2f} | {s['mean_y']:.1f} | {s['frac_clipped']:.3f} | "
               f"{s['frac_dark']:.3f} | {[round(h) for h in s['halo']]} |", flush=True)
+
+
+def jpeg_detail(views, constants: dict, quality: int) -> None:
+    """Median detail of the default and auto frames as captured and after a JPEG round trip."""
+    import numpy as np
+    from PIL import Image
+
+    from glowsim.sensor.stats import detail
+
+    def round_trip(img: np.ndarray) -> np.ndarray:
+        buf = io.BytesIO()
+        Image.fromarray(img.astype(np.uint8)).save(buf, "JPEG", quality=quality, subsampling=2)
+        buf.seek(0)
+        return np.asarray(Image.open(buf)).astype(np.float64)
+
+    print(f"| {len(views)} views | detail as captured | after JPEG quality {quality}, 4:2:0 |")
+    print("|---|---|---|")
+    for auto in (False, True):
+        imgs = [np.asarray(im) for im in C.simulate(views, constants, auto=auto)]
+        raw = float(np.median([detail(im) for im in imgs]))
+        jpg = float(np.median([detail(round_trip(im)) for im in imgs]))
+        print(f"| {'auto' if auto else 'default'} | {raw:.2f} | {jpg:.2f} |", flush=True)
 
 
 if __name__ == "__main__":
