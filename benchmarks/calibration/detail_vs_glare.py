@@ -14,6 +14,11 @@ at which the frame is far too dark and its halo far too weak. The renders are th
 
 also measures the preset's default and auto frames after a JPEG round trip at quality Q with
 4:2:0 chroma, as the real files were saved (their quantisation tables are libjpeg's at 95).
+
+    python benchmarks/calibration/detail_vs_glare.py --render ... --ambient-render ... --where
+
+splits detail by distance from the blown-out region (bands `WHERE_PX`), real against the preset's
+frames, default and auto: where the simulated frames lack structure.
 """
 from __future__ import annotations
 
@@ -33,6 +38,8 @@ def main() -> None:
     ap.add_argument("--ambient-render", type=Path, required=True, help="the same views, lamp off")
     ap.add_argument("--views", type=int, default=12)
     ap.add_argument("--eta", type=float, nargs="+", default=[0.46, 0.3, 0.2, 0.1, 0.05])
+    ap.add_argument("--where", action="store_true",
+                    help="instead: detail by distance from the blown-out region, real and preset")
     ap.add_argument("--jpeg", type=int, default=None, metavar="Q",
                     help="instead: detail of the preset's frames before and after JPEG at quality Q")
     args = ap.parse_args()
@@ -50,6 +57,9 @@ def main() -> None:
     if args.jpeg:
         jpeg_detail(views, dict(base, glare_fraction=d.optics.glare_fraction), args.jpeg)
         return
+    if args.where:
+        detail_where(views, dict(base, glare_fraction=d.optics.glare_fraction))
+        return
     print(f"{len(hdrs)} views; the preset: eta {d.optics.glare_fraction:.3f}, beta {d.optics.glare_exponent}, "
           f"core {d.optics.glare_core_px} px")
     print("| glare fraction | detail | mean Y | blown out | dark | halo rings (median luma) |")
@@ -60,6 +70,53 @@ def main() -> None:
         s = C.stats_of(views, dict(base, glare_fraction=eta))
         print(f"| {eta:.2f} | {s['detail']:.2f} | {s['mean_y']:.1f} | {s['frac_clipped']:.3f} | "
               f"{s['frac_dark']:.3f} | {[round(h) for h in s['halo']]} |", flush=True)
+
+
+WHERE_PX = ((0.0, 32.0), (32.0, 128.0), (128.0, float("inf")))   # from the blown-out region
+
+
+def where_profile(img) -> list[float] | None:
+    """Per band of distance from the blown-out region: detail (band-passed luma's standard
+    deviation, as `glowsim.sensor.stats.detail`) over its mid-tone pixels and their share of the
+    frame; then the median luma of every pixel beyond the last band's start. None without a
+    blown-out region."""
+    import numpy as np
+    from scipy.ndimage import distance_transform_edt, gaussian_filter
+
+    from glowsim.sensor.stats import CLIP_LEVEL, DARK_LEVEL, HALO_MIN_PIXELS, luma
+
+    x = np.asarray(img).astype(np.float64)
+    y = luma(x)
+    blown = x.max(-1) >= CLIP_LEVEL
+    if int(blown.sum()) < HALO_MIN_PIXELS:
+        return None
+    dist = distance_transform_edt(~blown)
+    band = gaussian_filter(y, 2.0) - gaussian_filter(y, 8.0)
+    mid = (y >= DARK_LEVEL) & ~blown
+    out = []
+    for lo, hi in WHERE_PX:
+        m = mid & (dist > lo) & (dist <= hi)
+        out += [float(band[m].std()) if m.sum() > 200 else float("nan"), float(m.mean())]
+    return out + [float(np.median(y[dist > WHERE_PX[-1][0]]))]
+
+
+def detail_where(views, constants: dict) -> None:
+    import numpy as np
+
+    def row(name: str, imgs) -> None:
+        a = np.array([p for p in (where_profile(np.asarray(im)) for im in imgs) if p is not None])
+        med = np.nanmedian(a, 0)
+        cells = [f"{med[2 * k]:.2f} ({med[2 * k + 1]:.2f})" for k in range(len(WHERE_PX))]
+        print(f"| {name} | {len(a)} | " + " | ".join(cells) + f" | {med[-1]:.1f} |", flush=True)
+
+    heads = [f"{lo:.0f}–{hi:.0f} px" if hi < float("inf") else f"> {lo:.0f} px" for lo, hi in WHERE_PX]
+    print("detail (and the band's share of the frame, mid-tone pixels) by distance from the blown-out region")
+    print("| frames | n | " + " | ".join(heads) + f" | median Y beyond {WHERE_PX[-1][0]:.0f} px |")
+    print("|---|---|" + "---|" * len(WHERE_PX) + "---|")
+    row("real, default options", C.reference_images(C.REFERENCE))
+    row("glowsim, default options", C.simulate(views, constants))
+    row("real, auto", C.reference_images(C.AUTO_REFERENCE))
+    row("glowsim, auto", C.simulate(views, constants, auto=True))
 
 
 def jpeg_detail(views, constants: dict, quality: int) -> None:
