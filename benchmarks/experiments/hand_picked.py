@@ -89,6 +89,32 @@ def parse_sensor(text: str) -> tuple[str, object]:
         raise SystemExit(f"--sensor {text!r}: {value!r} is not a number or true/false") from None
 
 
+def scene_with_defaults(scene: Path, changes: list[str], folder: Path) -> Path:
+    """A copy of ``scene`` (under ``folder``, named by its content) whose ``<default>`` values
+    ``NAME=VALUE`` are changed: an ablation of the scene's parameters without a second scene
+    file in the repository. Relative file names still resolve (the assets folder)."""
+    import hashlib
+    import xml.etree.ElementTree as ET
+
+    from glowsim.io import write_bytes_atomic
+
+    root = ET.parse(scene).getroot()
+    defaults = {d.get("name"): d for d in root.iter("default")}
+    for text in changes:
+        name, _, value = text.partition("=")
+        if not value:
+            raise SystemExit(f"--scene-default {text!r}: write NAME=VALUE, e.g. ambient=0.5")
+        if name.strip() not in defaults:
+            raise SystemExit(f"--scene-default {text!r}: {scene} has no <default name={name.strip()!r}>; "
+                             f"it has {sorted(defaults)}")
+        defaults[name.strip()].set("value", value.strip())
+    xml = ET.tostring(root, encoding="unicode")
+    out = folder / f"{scene.stem}__{hashlib.sha256(xml.encode()).hexdigest()[:12]}.xml"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(out, xml.encode("utf-8"))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--protocol", default="paper")
@@ -100,6 +126,10 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/hand_picked.json"))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--detector", type=Path, default=None, help="detector weights (default: shipped)")
+    ap.add_argument("--scene", type=Path, default=None, help="scene (default: the benchmark's)")
+    ap.add_argument("--scene-default", action="append", default=[], metavar="NAME=VALUE",
+                    help="render the scene with this <default> changed (repeatable; a copy under "
+                         "out/ablation_scenes/), e.g. ambient=0.5")
     ap.add_argument("--sensor", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                     help="change a sensor constant (repeatable), e.g. optics.glare=false")
     args = ap.parse_args()
@@ -121,7 +151,11 @@ def main() -> None:
     from glowsim.errors import UserError
 
     protocol = load_protocol(args.protocol)
-    scene = Path(DEFAULT_SCENE)
+    scene = args.scene or Path(DEFAULT_SCENE)
+    if not scene.is_file():
+        raise SystemExit(f"--scene {scene}: no such file; pass a Mitsuba scene XML")
+    if args.scene_default:
+        scene = scene_with_defaults(scene, args.scene_default, Path("out") / "ablation_scenes")
     render_dir = ensure_renders(protocol, scene, read_spec(scene).content_hash, progress=True)
     views = view_indices(render_dir)[:args.views]
     coco = read_annotations(render_dir)

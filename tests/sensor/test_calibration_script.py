@@ -84,3 +84,33 @@ def test_lamp_rgb_scales_the_renders_own_lamp():
     redder = cal.lamp_rgb({"lamp_radiance": 1.0, "lamp_colour_raw": (1.2, 1.0, 0.9)}, own)
     raw0, raw1 = m @ np.asarray(own), m @ np.asarray(redder)
     assert raw1 / raw0 == pytest.approx((1.2, 1.0, 0.9), rel=1e-6)
+
+
+def test_detail_enters_the_loss_only_with_a_weight():
+    cal = _load()
+    ref = {"mean_y": 80.0, "frac_clipped": 0.06, "frac_dark": 0.16, "median_y": 60.0, "std_y": 62.0,
+           "detail": 3.2}
+    sim = dict(ref, detail=1.6)                        # everything right but half the detail
+    assert cal.loss_of(sim, ref) == pytest.approx(0.0)
+    assert cal.loss_of(sim, ref, detail_weight=2.0) == pytest.approx(2.0 * np.log(2.0) ** 2)
+
+
+def _load_where():
+    spec = importlib.util.spec_from_file_location(
+        "detail_vs_glare", REPO / "benchmarks" / "calibration" / "detail_vs_glare.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_where_profile_finds_structure_in_the_band_that_has_it():
+    mod = _load_where()
+    img = np.full((240, 480, 3), 60, np.uint8)
+    img[100:140, 40:80] = 255                          # the blown-out lamp
+    yy, xx = np.mgrid[0:240, 0:480]
+    checker = ((yy // 6 + xx // 6) % 2).astype(bool) & (xx >= 360)   # texture > 280 px away
+    img[checker] = 100
+    near, _, mid, _, far, far_share, far_median = mod.where_profile(img)
+    assert far > 2.0 and mid < 0.5 and far > 10 * mid
+    assert 0.3 < far_share < 0.7 and far_median == 60.0
+    assert mod.where_profile(np.full((64, 64, 3), 60, np.uint8)) is None   # no lamp, no bands
