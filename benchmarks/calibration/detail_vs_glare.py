@@ -18,7 +18,8 @@ also measures the preset's default and auto frames after a JPEG round trip at qu
     python benchmarks/calibration/detail_vs_glare.py --render ... --ambient-render ... --where
 
 splits detail by distance from the blown-out region (bands `WHERE_PX`), real against the preset's
-frames, default and auto: where the simulated frames lack structure.
+frames, default and auto: where the simulated frames lack structure; with `--dark-radius`, the dark
+fraction (Y < 25) by distance from the frame's centre (`RADIUS_BINS`): where they lack light.
 """
 from __future__ import annotations
 
@@ -40,6 +41,8 @@ def main() -> None:
     ap.add_argument("--eta", type=float, nargs="+", default=[0.46, 0.3, 0.2, 0.1, 0.05])
     ap.add_argument("--where", action="store_true",
                     help="instead: detail by distance from the blown-out region, real and preset")
+    ap.add_argument("--dark-radius", action="store_true",
+                    help="instead: the dark fraction by distance from the frame centre, real and preset")
     ap.add_argument("--jpeg", type=int, default=None, metavar="Q",
                     help="instead: detail of the preset's frames before and after JPEG at quality Q")
     args = ap.parse_args()
@@ -59,6 +62,9 @@ def main() -> None:
         return
     if args.where:
         detail_where(views, dict(base, glare_fraction=d.optics.glare_fraction))
+        return
+    if args.dark_radius:
+        dark_by_radius(views, dict(base, glare_fraction=d.optics.glare_fraction))
         return
     print(f"{len(hdrs)} views; the preset: eta {d.optics.glare_fraction:.3f}, beta {d.optics.glare_exponent}, "
           f"core {d.optics.glare_core_px} px")
@@ -113,6 +119,38 @@ def detail_where(views, constants: dict) -> None:
     print("detail (and the band's share of the frame, mid-tone pixels) by distance from the blown-out region")
     print("| frames | n | " + " | ".join(heads) + f" | median Y beyond {WHERE_PX[-1][0]:.0f} px |")
     print("|---|---|" + "---|" * len(WHERE_PX) + "---|")
+    row("real, default options", C.reference_images(C.REFERENCE))
+    row("glowsim, default options", C.simulate(views, constants))
+    row("real, auto", C.reference_images(C.AUTO_REFERENCE))
+    row("glowsim, auto", C.simulate(views, constants, auto=True))
+
+
+RADIUS_BINS = (0.0, 0.25, 0.5, 0.75, 0.9, 1.0)   # distance from the centre / half the diagonal
+
+
+def dark_by_radius(views, constants: dict) -> None:
+    """Median over frames of the dark fraction in each ring of `RADIUS_BINS`, real and preset."""
+    import numpy as np
+
+    from glowsim.sensor.stats import DARK_LEVEL, luma
+
+    def row(name: str, imgs) -> None:
+        per = []
+        for im in imgs:
+            y = luma(np.asarray(im).astype(np.float64))
+            h, w = y.shape
+            yy, xx = np.mgrid[0:h, 0:w]
+            r = np.hypot(yy - (h - 1) / 2, xx - (w - 1) / 2) / np.hypot(h / 2, w / 2)
+            dark = y < DARK_LEVEL
+            per.append([dark[(r >= lo) & (r < hi + (hi == RADIUS_BINS[-1]))].mean()
+                        for lo, hi in zip(RADIUS_BINS[:-1], RADIUS_BINS[1:])] + [dark.mean()])
+        med = np.median(np.array(per), 0)
+        print(f"| {name} | {len(per)} | " + " | ".join(f"{v:.3f}" for v in med) + " |", flush=True)
+
+    heads = [f"{lo:g}–{hi:g}" for lo, hi in zip(RADIUS_BINS[:-1], RADIUS_BINS[1:])]
+    print("dark fraction (Y < 25) by distance from the frame centre (1: the corner)")
+    print("| frames | n | " + " | ".join(heads) + " | whole frame |")
+    print("|---|---|" + "---|" * len(heads) + "---|")
     row("real, default options", C.reference_images(C.REFERENCE))
     row("glowsim, default options", C.simulate(views, constants))
     row("real, auto", C.reference_images(C.AUTO_REFERENCE))
