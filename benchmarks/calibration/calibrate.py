@@ -96,8 +96,11 @@ class View:
 
 
 def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0: float,
-                focal: list[float | None], beta: float, core_px: float | None = None) -> list[View]:
+                focal: list[float | None], beta: float, core_px: float | None = None,
+                vignetting: bool = True) -> list[View]:
     cfg = preset("d435")
+    if not vignetting:                           # an ablation (detail_vs_glare.py --no-vignetting)
+        cfg = cfg.replace(**{"optics.vignetting": False})
     core_cfg = dataclasses.replace(cfg.optics, glare=False)
     tail_cfg = dataclasses.replace(cfg.optics, glare=True, glare_fraction=1.0, blur_sigma_px=0.0,
                                    glare_tint=(1.0, 1.0, 1.0), glare_exponent=beta,

@@ -43,6 +43,8 @@ def main() -> None:
                     help="instead: detail by distance from the blown-out region, real and preset")
     ap.add_argument("--dark-radius", action="store_true",
                     help="instead: the dark fraction by distance from the frame centre, real and preset")
+    ap.add_argument("--no-vignetting", action="store_true",
+                    help="the simulated frames without the lens's vignetting (an ablation)")
     ap.add_argument("--jpeg", type=int, default=None, metavar="Q",
                     help="instead: detail of the preset's frames before and after JPEG at quality Q")
     args = ap.parse_args()
@@ -54,7 +56,8 @@ def main() -> None:
     ambients = C.load_hdrs(args.ambient_render, args.views)[0]
     focal = C.focal_lengths(metas, hdrs)
     d = C.preset("d435")
-    views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
+    views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px,
+                          vignetting=not args.no_vignetting)
     base = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
             "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint)}
     if args.jpeg:
