@@ -18,3 +18,19 @@ def pytest_configure(config):
 
 
 REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def repo_script():
+    """Import a script of the repository that is not part of the package (benchmarks/...) as a
+    module, by its path relative to the repository: ``repo_script("benchmarks/x/y.py")``."""
+    import importlib.util
+
+    def load(relative: str):
+        path = REPO / relative
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load

@@ -95,16 +95,8 @@ def test_detail_enters_the_loss_only_with_a_weight():
     assert cal.loss_of(sim, ref, detail_weight=2.0) == pytest.approx(2.0 * np.log(2.0) ** 2)
 
 
-def _load_where():
-    spec = importlib.util.spec_from_file_location(
-        "detail_vs_glare", REPO / "benchmarks" / "calibration" / "detail_vs_glare.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_where_profile_finds_structure_in_the_band_that_has_it():
-    mod = _load_where()
+def test_where_profile_finds_structure_in_the_band_that_has_it(repo_script):
+    mod = repo_script("benchmarks/calibration/detail_vs_glare.py")
     img = np.full((240, 480, 3), 60, np.uint8)
     img[100:140, 40:80] = 255                          # the blown-out lamp
     yy, xx = np.mgrid[0:240, 0:480]
