@@ -60,14 +60,15 @@ def main() -> None:
                           vignetting=not args.no_vignetting)
     base = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
             "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint)}
+    the_preset = dict(base, glare_fraction=d.optics.glare_fraction)
     if args.jpeg:
-        jpeg_detail(views, dict(base, glare_fraction=d.optics.glare_fraction), args.jpeg)
+        jpeg_detail(views, the_preset, args.jpeg)
         return
     if args.where:
-        detail_where(views, dict(base, glare_fraction=d.optics.glare_fraction))
+        detail_where(views, the_preset)
         return
     if args.dark_radius:
-        dark_by_radius(views, dict(base, glare_fraction=d.optics.glare_fraction))
+        dark_by_radius(views, the_preset)
         return
     print(f"{len(hdrs)} views; the preset: eta {d.optics.glare_fraction:.3f}, beta {d.optics.glare_exponent}, "
           f"core {d.optics.glare_core_px} px")
@@ -90,18 +91,16 @@ def where_profile(img) -> list[float] | None:
     frame; then the median luma of every pixel beyond the last band's start. None without a
     blown-out region."""
     import numpy as np
-    from scipy.ndimage import distance_transform_edt, gaussian_filter
 
-    from glowsim.sensor.stats import CLIP_LEVEL, DARK_LEVEL, HALO_MIN_PIXELS, luma
+    from glowsim.sensor.stats import band_passed, distance_from_blown, luma, mid_tones
 
     x = np.asarray(img).astype(np.float64)
-    y = luma(x)
-    blown = x.max(-1) >= CLIP_LEVEL
-    if int(blown.sum()) < HALO_MIN_PIXELS:
+    dist = distance_from_blown(x)
+    if dist is None:
         return None
-    dist = distance_transform_edt(~blown)
-    band = gaussian_filter(y, 2.0) - gaussian_filter(y, 8.0)
-    mid = (y >= DARK_LEVEL) & ~blown
+    y = luma(x)
+    band = band_passed(y)
+    mid = mid_tones(x, y)
     out = []
     for lo, hi in WHERE_PX:
         m = mid & (dist > lo) & (dist <= hi)

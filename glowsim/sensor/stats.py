@@ -36,7 +36,7 @@ def image_stats(img: np.ndarray) -> dict[str, float]:
     mid-tones (Y ≥ 25 and every channel < 250) as ratios of channel means R/G and B/G."""
     x = img.astype(np.float64)
     y = luma(x)
-    mid = (y >= DARK_LEVEL) & (x.max(-1) < CLIP_LEVEL)
+    mid = mid_tones(x, y)
     c = x[mid].mean(0) if mid.any() else np.ones(3)
     return {"mean_y": float(y.mean()), "median_y": float(np.median(y)),
             "frac_clipped": float((x.max(-1) >= CLIP_LEVEL).mean()),
@@ -50,13 +50,10 @@ def halo_profile(img: np.ndarray, rings: Sequence[tuple[float, float]] = HALO_RI
     """Median luma in each ring of distance from the blown-out region (see the module docstring);
     None when the image has fewer than `HALO_MIN_PIXELS` blown-out pixels. A ring with no pixels in
     the frame gets NaN."""
-    from scipy.ndimage import distance_transform_edt
-
     x = np.asarray(img)
-    blown = x.max(-1) >= CLIP_LEVEL
-    if int(blown.sum()) < HALO_MIN_PIXELS:
+    dist = distance_from_blown(x)
+    if dist is None:
         return None
-    dist = distance_transform_edt(~blown)
     y = luma(x)
     out = []
     for lo, hi in rings:
@@ -70,13 +67,34 @@ def detail(img: np.ndarray, fine_px: float = 2.0, coarse_px: float = 8.0) -> flo
     minus one of `coarse_px`, which leaves out pixel noise and the slow halo) over the mid-tone
     pixels (Y ≥ 25, no channel ≥ 250). Objects and edges seen through a veiling glare raise it; a
     veil alone does not."""
-    from scipy.ndimage import gaussian_filter
-
     x = np.asarray(img)
     y = luma(x)
-    band = gaussian_filter(y, fine_px) - gaussian_filter(y, coarse_px)
-    mid = (y >= DARK_LEVEL) & (x.max(-1) < CLIP_LEVEL)
+    band = band_passed(y, fine_px, coarse_px)
+    mid = mid_tones(x, y)
     return float(band[mid].std()) if mid.sum() > 16 else 0.0
+
+
+def mid_tones(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(H, W) mask of the mid-tone pixels of image x with luma y: Y ≥ 25, no channel ≥ 250."""
+    return (y >= DARK_LEVEL) & (x.max(-1) < CLIP_LEVEL)
+
+
+def band_passed(y: np.ndarray, fine_px: float = 2.0, coarse_px: float = 8.0) -> np.ndarray:
+    """Luma band-passed as `detail` measures it: a Gaussian of `fine_px` minus one of `coarse_px`."""
+    from scipy.ndimage import gaussian_filter
+
+    return gaussian_filter(y, fine_px) - gaussian_filter(y, coarse_px)
+
+
+def distance_from_blown(x: np.ndarray) -> np.ndarray | None:
+    """(H, W) distance in pixels of each pixel from the blown-out region (any channel ≥ 250) of
+    image x; None when that region has fewer than `HALO_MIN_PIXELS` pixels (a glint)."""
+    from scipy.ndimage import distance_transform_edt
+
+    blown = x.max(-1) >= CLIP_LEVEL
+    if int(blown.sum()) < HALO_MIN_PIXELS:
+        return None
+    return distance_transform_edt(~blown)
 
 
 def summarise(per_image: Iterable[dict[str, float]]) -> dict[str, float]:
