@@ -29,7 +29,7 @@ from glowsim.bench.executor import run_units
 from glowsim.bench.protocol import Protocol
 from glowsim.bench.renders import check_protocol_views, ensure_renders, render_info, view_indices
 from glowsim.bench.run_folder import identity_hash, item_done, prepare_out, run_identity
-from glowsim.bench.worker import Group, SceneRun, Unit, view_groups
+from glowsim.bench.worker import Group, SceneRun, Unit, costliest_first, view_groups
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ def _execute(plans: list[_Plan], built: Components, components: ComponentsFactor
     over all of them; Ctrl-C says how much is kept and how to go on."""
     config = plans[0].run.config
     runs = [p.run for p in plans]
-    todo = [Unit(i, g) for i, p in enumerate(plans) for g in p.todo]
+    todo = costliest_first([Unit(i, g) for i, p in enumerate(plans) for g in p.todo], runs)
     total = sum(p.total for p in plans)
     try:
         if config.executor == "ray":

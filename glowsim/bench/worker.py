@@ -65,6 +65,23 @@ def view_groups(views: Sequence[int], lockstep: int) -> list[tuple[int, ...]]:
     return [tuple(ordered[i:i + size]) for i in range(0, len(ordered), size)]
 
 
+def costliest_first(units: Sequence[Unit], runs: Sequence[SceneRun]) -> list[Unit]:
+    """The units in the order to hand them out: costliest first (longest-processing-time-first
+    scheduling), so that the workers finish together instead of one waiting out a long group at the
+    end. A unit's cost is its views times the frames its strategy expects to evaluate per view
+    (``Strategy.expected_frames`` under the run's optimiser settings) plus one for the final frame;
+    ties keep the given order. Only the order of the work changes, never a result: every group's
+    bits are its own (see the module docstring)."""
+    from glowsim.strategies.registry import STRATEGIES
+
+    def cost(unit: Unit) -> int:
+        settings = runs[unit.run].config.protocol.optimizer
+        frames = STRATEGIES.get(unit.group.strategy).expected_frames(settings)
+        return len(unit.group.views) * (1 + max(0, int(frames)))
+
+    return sorted(units, key=cost, reverse=True)      # sorted() is stable: ties keep the order
+
+
 class Worker:
     """Runs groups in one process: holds the components and the last group's prepared views."""
 

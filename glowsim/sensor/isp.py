@@ -190,7 +190,7 @@ def colour_forward(v: torch.Tensor, m: torch.Tensor, off: torch.Tensor, cfg: Isp
     if not cfg.highlight_clip:
         return iop(mix(v, m, off), ip, "clamp", eps, 1.0 + eps)
     y = v * m.view(-1, 3, 1, 1)               # m holds the gains: white-balanced raw, 1 = clipping
-    h = highlight_weight(y, cfg) if cfg.highlight_desaturation else None
+    h = highlight_weight(y, cfg, ip) if cfg.highlight_desaturation else None
     y = iop(y, ip, "clamp_max", 1.0)          # clip before the CCM: a clipped white stays white
     ccm = torch.as_tensor(cfg.ccm_matrix, dtype=v.dtype, device=v.device)
     x = iop(mix(y, ccm.expand(v.shape[0], 3, 3), off), ip, "clamp", eps, 1.0 + eps)
@@ -198,14 +198,20 @@ def colour_forward(v: torch.Tensor, m: torch.Tensor, off: torch.Tensor, cfg: Isp
         return x
     # toward neutral at the brightest channel's level: partly clipped pixels (one channel at the
     # ADC's or the white balance's limit, the others not) would otherwise take a false colour
+    if ip:         # the same x + h·(max − x), in one buffer (IEEE + and · commute: same bits)
+        return torch.sub(x.amax(1, keepdim=True), x).mul_(h).add_(x)
     return x + h * (x.amax(1, keepdim=True) - x)
 
 
-def highlight_weight(y: torch.Tensor, cfg: IspConfig) -> torch.Tensor:
+def highlight_weight(y: torch.Tensor, cfg: IspConfig, ip: bool = False) -> torch.Tensor:
     """(B, 1, H, W) highlight desaturation weight from white-balanced raw y (1 = clipping):
-    0 below `highlight_knee`, rising linearly to 1 where the brightest channel clips."""
+    0 below `highlight_knee`, rising linearly to 1 where the brightest channel clips. `ip`: the
+    same arithmetic in the fresh maximum's buffer."""
     knee = cfg.highlight_knee
-    return ((y.amax(1, keepdim=True) - knee) / (1.0 - knee)).clamp(0.0, 1.0)
+    top = y.amax(1, keepdim=True)
+    if ip:
+        return top.sub_(knee).div_(1.0 - knee).clamp_(0.0, 1.0)
+    return ((top - knee) / (1.0 - knee)).clamp(0.0, 1.0)
 
 
 # -------------------------------------------------------------------------- backlight compensation

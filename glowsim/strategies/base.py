@@ -258,3 +258,10 @@ class Strategy(ABC):
     @abstractmethod
     def run(self, context: StrategyContext) -> StrategyResult:
         """Choose the options for the view behind ``context``."""
+
+    @classmethod
+    def expected_frames(cls, settings: Any) -> int:
+        """About how many frames the strategy evaluates per view under the protocol's optimiser
+        ``settings``: a scheduling hint only (the runner starts its costliest groups first), never
+        a limit and never part of a result. Default: the protocol's budget."""
+        return int(getattr(settings, "budget", 1))

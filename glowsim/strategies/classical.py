@@ -186,6 +186,10 @@ class ExposureController(Strategy):
 
     base_options: ClassVar[dict[str, Any]] = {}
 
+    @classmethod
+    def expected_frames(cls, settings: Any) -> int:
+        return min(MAX_FRAMES, int(getattr(settings, "budget", MAX_FRAMES)))
+
     @abstractmethod
     def step(self, y: np.ndarray, exposure: float) -> tuple[float, bool]:
         """The next exposure (option units) from this frame's grey image, and convergence."""

@@ -64,6 +64,10 @@ class GradientDescentStrategy(Strategy):
     base_options: ClassVar[dict[str, Any]] = {}
     kind: ClassVar[str] = ""
 
+    @classmethod
+    def expected_frames(cls, settings: Any) -> int:
+        return min(DIFF_STEPS, int(getattr(settings, "budget", DIFF_STEPS)))
+
     def run(self, context: StrategyContext) -> StrategyResult:
         perception = getattr(context, "perception", None)
         capture_float = getattr(context, "capture_float", None)

@@ -28,6 +28,10 @@ class DefaultStrategy(Strategy):
     description = "the D435's default options, auto modes off (no evaluations)"
     base_options: ClassVar[dict[str, Any]] = {}
 
+    @classmethod
+    def expected_frames(cls, settings: Any) -> int:
+        return 0
+
     def run(self, context: StrategyContext) -> StrategyResult:
         return StrategyResult(x=np.array(context.defaults, dtype=np.float64), evaluations=0)
 
@@ -38,6 +42,10 @@ class AutoStrategy(Strategy):
     description = ("default options with auto-exposure and auto white balance on, converged as "
                    "the camera would (no evaluations)")
     base_options: ClassVar[dict[str, Any]] = {"auto_exposure": True, "auto_white_balance": True}
+
+    @classmethod
+    def expected_frames(cls, settings: Any) -> int:
+        return 0
 
     def run(self, context: StrategyContext) -> StrategyResult:
         return StrategyResult(x=np.array(context.defaults, dtype=np.float64), evaluations=0)
