@@ -58,6 +58,11 @@ AUTO_README = {"mean_y": 109.3, "frac_clipped": 0.080, "frac_dark": 0.036, "red_
 README_STATS = {"mean_y": 79.6, "frac_clipped": 0.065, "frac_dark": 0.160}
 STATS = ("mean_y", "frac_clipped", "frac_dark")           # the three that must match within ±20 %
 WEIGHTS = {"mean_y": 1.0, "frac_clipped": 1.0, "frac_dark": 1.0, "median_y": 0.1, "std_y": 0.1}
+# With --fit-vignetting the lens's relative illumination (cos^n θ) is fitted as well, and the dark
+# fraction of the frame's edges and corners enters the loss (without it n is not identified: the
+# whole frame's dark fraction cannot tell where the dark pixels are)
+OUTER_DARK_WEIGHT = 1.0
+VIGNETTING_BOUNDS = (0.0, 4.0)
 # `detail` (visible structure, glowsim.sensor.stats.detail) enters the loss only with
 # --fit-detail W: without it, the veil and the room's light trade against each other at the same
 # loss (the fit is degenerate in the ambient, docs/sensor-model.md)
@@ -87,20 +92,19 @@ def reference_images(folder: Path) -> list[np.ndarray]:
 @dataclasses.dataclass
 class View:
     """One view split into what the fit mixes: core- and tail-convolved sensor-plane irradiance
-    of the ambient part A and of the lamp part B (camera raw, vignetting applied)."""
+    of the ambient part A and of the lamp part B (camera raw, before vignetting, which `simulate`
+    applies with the constants' exponent), and the view's focal length in pixels."""
 
     core_a: torch.Tensor
     tail_a: torch.Tensor
     core_b: torch.Tensor
     tail_b: torch.Tensor
+    focal_px: float | None = None
 
 
 def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0: float,
-                focal: list[float | None], beta: float, core_px: float | None = None,
-                vignetting: bool = True) -> list[View]:
+                focal: list[float | None], beta: float, core_px: float | None = None) -> list[View]:
     cfg = preset("d435")
-    if not vignetting:                           # an ablation (detail_vs_glare.py --no-vignetting)
-        cfg = cfg.replace(**{"optics.vignetting": False})
     core_cfg = dataclasses.replace(cfg.optics, glare=False)
     tail_cfg = dataclasses.replace(cfg.optics, glare=True, glare_fraction=1.0, blur_sigma_px=0.0,
                                    glare_tint=(1.0, 1.0, 1.0), glare_exponent=beta,
@@ -114,10 +118,15 @@ def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0
         for x in (amb, np.clip(lamp, 0.0, None)):
             raw = torch.einsum("ij,jhw->ihw", cam, torch.from_numpy(np.ascontiguousarray(x)).permute(2, 0, 1))
             raw = raw.clamp_min(0.0)
-            v = relative_illumination(raw.shape[1], raw.shape[2], cfg.optics, focal[i])
-            parts += [apply_psf(raw, core_cfg) * v, apply_psf(raw, tail_cfg) * v]
-        views.append(View(parts[0], parts[1], parts[2], parts[3]))
+            parts += [apply_psf(raw, core_cfg), apply_psf(raw, tail_cfg)]
+        views.append(View(parts[0], parts[1], parts[2], parts[3], focal[i]))
     return views
+
+
+def vignetting_of(c: dict[str, float]) -> float:
+    """The constants' vignetting exponent n (relative illumination cos^n θ), the preset's when
+    they have none."""
+    return float(c.get("vignetting_exponent", preset("d435").optics.vignetting_exponent))
 
 
 def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list[np.ndarray]:
@@ -127,7 +136,8 @@ def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list
     cfg = preset("d435").replace(**{"pixel.radiometric_constant": c["radiometric_constant"],
                                     "optics.glare_fraction": c["glare_fraction"],
                                     "optics.glare_tint": tint,
-                                    "isp.gamma_reference": c["gamma_reference"]})
+                                    "isp.gamma_reference": c["gamma_reference"],
+                                    "optics.vignetting_exponent": vignetting_of(c)})
     cam = Camera(cfg)
     eta = (c["glare_fraction"] * torch.tensor(tint, dtype=torch.float32)).clamp(0, 1).view(3, 1, 1)
     colour = torch.tensor(c.get("lamp_colour_raw", (1.0, 1.0, 1.0)), dtype=torch.float32).view(3, 1, 1)
@@ -136,6 +146,7 @@ def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list
     out = []
     for i, v in enumerate(views):
         irr = (1 - eta) * (amb * v.core_a + lamp * v.core_b) + eta * (amb * v.tail_a + lamp * v.tail_b)
+        irr = irr * relative_illumination(irr.shape[1], irr.shape[2], cfg.optics, v.focal_px)
         prep = cam.prepare_irradiance(irr)
         p = CameraParams.default()
         if auto:
@@ -156,8 +167,11 @@ def stats_of(views: list[View], c: dict[str, float], auto: bool = False) -> dict
     return measure(simulate(views, c, auto))
 
 
-def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0) -> float:
+def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0, outer_dark: bool = False) -> float:
     err = sum(w * math.log(max(sim[n], 1e-4) / ref[n]) ** 2 for n, w in WEIGHTS.items())
+    if outer_dark:
+        err += OUTER_DARK_WEIGHT * math.log(max(sim["frac_dark_outer"], 1e-4)
+                                            / ref["frac_dark_outer"]) ** 2
     if detail_weight:
         err += detail_weight * math.log(max(sim["detail"], 1e-4) / ref["detail"]) ** 2
     if sim.get("halo") and ref.get("halo"):
@@ -167,13 +181,15 @@ def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0) -> float:
 
 def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, fit_gamma: bool,
         start: dict[str, float], max_evals: int, fit_ambient: bool = False,
-        detail_weight: float = 0.0) -> tuple[dict[str, float], dict[str, float], float]:
-    """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale]); returns
+        detail_weight: float = 0.0, fit_vignetting: bool = False
+        ) -> tuple[dict[str, float], dict[str, float], float]:
+    """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale][, n]); returns
     constants, statistics, loss."""
     from scipy.optimize import minimize
 
     k_lamp = 2 + int(fit_gamma)
     k_amb = k_lamp + int(fit_lamp)
+    k_vig = k_amb + int(fit_ambient)
 
     def unpack(z):
         return {"radiometric_constant": math.exp(z[0]), "glare_fraction": z[1],
@@ -181,13 +197,15 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
                 "lamp_radiance": math.exp(z[k_lamp]) if fit_lamp else start.get("lamp_radiance", lamp0),
                 "ambient_scale": math.exp(z[k_amb]) if fit_ambient else start.get("ambient_scale", 1.0),
                 "glare_tint": start.get("glare_tint", (1.0, 1.0, 1.0)),
-                "lamp_colour_raw": start.get("lamp_colour_raw", (1.0, 1.0, 1.0))}
+                "lamp_colour_raw": start.get("lamp_colour_raw", (1.0, 1.0, 1.0)),
+                "vignetting_exponent": z[k_vig] if fit_vignetting else vignetting_of(start)}
 
     def loss(z):
         c = unpack(z)
         s = stats_of(views, c)
-        err = loss_of(s, ref, detail_weight)
+        err = loss_of(s, ref, detail_weight, fit_vignetting)
         print(f"  K={c['radiometric_constant']:9.0f} eta={c['glare_fraction']:.3f} "
+              f"n={c['vignetting_exponent']:.2f} dark outer {s['frac_dark_outer']:.3f} "
               f"gref={c['gamma_reference']:.2f} L={c['lamp_radiance']:7.2f} amb={c['ambient_scale']:.2f} "
               f"mean Y {s['mean_y']:5.1f} detail {s['detail']:.2f} "
               f"clipped {s['frac_clipped']:.4f} dark {s['frac_dark']:.4f} median {s['median_y']:5.1f} "
@@ -209,6 +227,10 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
         z0.append(math.log(start.get("ambient_scale", 1.0)))
         bounds.append((math.log(1 / 30), math.log(100)))
         steps.append(0.7)
+    if fit_vignetting:
+        z0.append(vignetting_of(start))
+        bounds.append(VIGNETTING_BOUNDS)
+        steps.append(-0.8)
     simplex = np.vstack([z0] + [np.asarray(z0) + np.eye(len(z0))[i] * steps[i] for i in range(len(z0))])
     res = minimize(loss, z0, method="Nelder-Mead", bounds=bounds,
                    options={"maxfev": max_evals, "xatol": 1e-3, "fatol": 1e-5, "initial_simplex": simplex})
@@ -334,6 +356,7 @@ def figure(rows: dict[str, list[np.ndarray]], path: Path) -> None:
 
 
 TOLERANCE = {"detail": ("rel", 0.20), "mean_y": ("rel", 0.20), "frac_clipped": ("rel", 0.20), "frac_dark": ("rel", 0.20),
+             "frac_dark_outer": ("rel", 0.20),
              "red_green": ("abs", 0.10), "blue_green": ("abs", 0.10), "halo": ("rel", 0.20)}
 
 
@@ -342,8 +365,8 @@ def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dic
     for luma and fractions and each halo ring, ±0.1 for the colour ratios."""
     rows = []
     for cond, r, m in (("default", ref, sim), ("auto", ref_auto, sim_auto)):
-        names = [(n, r[n], m[n]) for n in ("mean_y", "frac_clipped", "frac_dark", "red_green",
-                                           "blue_green", "detail")]
+        names = [(n, r[n], m[n]) for n in ("mean_y", "frac_clipped", "frac_dark", "frac_dark_outer",
+                                           "red_green", "blue_green", "detail")]
         names += [(f"halo {lo}-{hi} px", a, b) for (lo, hi), a, b in
                   zip(HALO_RINGS_PX, r["halo"] or [], m["halo"] or [])]
         for name, real_v, sim_v in names:
@@ -373,7 +396,10 @@ def write_preset(values: dict[str, float]) -> None:
     for name, key in (("D435_RADIOMETRIC_CONSTANT", "radiometric_constant"),
                       ("D435_GLARE_FRACTION", "glare_fraction"), ("D435_GLARE_EXPONENT", "glare_exponent"),
                       ("D435_GLARE_CORE_PX", "glare_core_px"),
-                      ("D435_GAMMA_REFERENCE", "gamma_reference"), ("D435_GLARE_TINT", "glare_tint")):
+                      ("D435_GAMMA_REFERENCE", "gamma_reference"), ("D435_GLARE_TINT", "glare_tint"),
+                      ("D435_VIGNETTING_EXPONENT", "vignetting_exponent")):
+        if key not in values:
+            continue
         value = values[key]
         literal = f"({', '.join(f'{v:.4g}' for v in value)})" if isinstance(value, tuple) else f"{value:.6g}"
         text, n = re.subn(rf"^{name} = .*$", f"{name} = {literal}", text, flags=re.M)
@@ -406,6 +432,9 @@ def main() -> None:
                     help="fit the room's ambient light too (a factor on the scene's; needs --ambient-render)")
     ap.add_argument("--fit-detail", type=float, default=0.0, metavar="W",
                     help="weight of the detail statistic in the loss (default 0: reported only)")
+    ap.add_argument("--fit-vignetting", action="store_true",
+                    help="fit the lens's relative illumination cos^n θ too, with the dark fraction of "
+                         "the frame's edges and corners (beyond 0.75 of the half diagonal) in the loss")
     ap.add_argument("--no-tint", action="store_true", help="keep the lamp grey (no colour fit)")
     ap.add_argument("--start-from", type=Path, default=None,
                     help="start the fit from the lamp radiance and colour of an earlier result.json")
@@ -469,22 +498,24 @@ def main() -> None:
         start.update({k: (tuple(v) if isinstance(v, list) else v) for k, v in earlier.items()
                       if k in ("lamp_radiance", "lamp_colour_raw")
                       or (args.start_all and k in ("radiometric_constant", "glare_fraction",
-                                                   "ambient_scale"))})
+                                                   "ambient_scale", "vignetting_exponent"))})
     best = None
     if args.no_fit:                 # evaluate the preset as it is: the table and the figure
         beta = d.optics.glare_exponent
         views = split_views(hdrs, ambients, lamp0, focal, beta, d.optics.glare_core_px)
         values = dict(start, glare_exponent=beta, glare_core_px=d.optics.glare_core_px,
-                      glare_fraction=d.optics.glare_fraction, glare_tint=tuple(d.optics.glare_tint))
+                      glare_fraction=d.optics.glare_fraction, glare_tint=tuple(d.optics.glare_tint),
+                      vignetting_exponent=d.optics.vignetting_exponent)
         sim = stats_of(views, values)
-        best = (values, sim, loss_of(sim, ref, args.fit_detail), views)
+        best = (values, sim, loss_of(sim, ref, args.fit_detail, args.fit_vignetting), views)
     grid = [] if args.no_fit else [(b, r) for b in (args.beta or BETAS) for r in (args.core_px or CORES)]
     for beta, core in grid:
         print(f"glare exponent {beta}, core {core} px:")
         views = split_views(hdrs, ambients, lamp0, focal, beta, core)
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, start, args.max_evals,
-                                args.fit_ambient and ambients is not None, args.fit_detail)
+                                args.fit_ambient and ambients is not None, args.fit_detail,
+                                args.fit_vignetting)
         values.update(glare_exponent=beta, glare_core_px=core)
         print(f"  -> loss {loss:.4f}")
         if best is None or loss < best[2]:
@@ -497,7 +528,8 @@ def main() -> None:
         beta, core = values["glare_exponent"], values["glare_core_px"]
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, values, args.max_evals // 2,
-                                args.fit_ambient and ambients is not None, args.fit_detail)
+                                args.fit_ambient and ambients is not None, args.fit_detail,
+                                args.fit_vignetting)
         values.update(glare_exponent=beta, glare_core_px=core)
     sim_imgs, auto_imgs = simulate(views, values), simulate(views, values, auto=True)
     sim, sim_auto = measure(sim_imgs), measure(auto_imgs)      # what the figure shows

@@ -31,6 +31,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import calibrate as C  # noqa: E402
+from glowsim.sensor.stats import RADIUS_BINS  # noqa: E402
 
 
 def main() -> None:
@@ -56,10 +57,10 @@ def main() -> None:
     ambients = C.load_hdrs(args.ambient_render, args.views)[0]
     focal = C.focal_lengths(metas, hdrs)
     d = C.preset("d435")
-    views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px,
-                          vignetting=not args.no_vignetting)
+    views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
     base = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
-            "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint)}
+            "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint),
+            "vignetting_exponent": 0.0 if args.no_vignetting else d.optics.vignetting_exponent}
     the_preset = dict(base, glare_fraction=d.optics.glare_fraction)
     if args.jpeg:
         jpeg_detail(views, the_preset, args.jpeg)
@@ -127,25 +128,16 @@ def detail_where(views, constants: dict) -> None:
     row("glowsim, auto", C.simulate(views, constants, auto=True))
 
 
-RADIUS_BINS = (0.0, 0.25, 0.5, 0.75, 0.9, 1.0)   # distance from the centre / half the diagonal
 
 
 def dark_by_radius(views, constants: dict) -> None:
     """Median over frames of the dark fraction in each ring of `RADIUS_BINS`, real and preset."""
     import numpy as np
 
-    from glowsim.sensor.stats import DARK_LEVEL, luma
+    from glowsim.sensor.stats import dark_by_radius as rings
 
     def row(name: str, imgs) -> None:
-        per = []
-        for im in imgs:
-            y = luma(np.asarray(im).astype(np.float64))
-            h, w = y.shape
-            yy, xx = np.mgrid[0:h, 0:w]
-            r = np.hypot(yy - (h - 1) / 2, xx - (w - 1) / 2) / np.hypot(h / 2, w / 2)
-            dark = y < DARK_LEVEL
-            per.append([dark[(r >= lo) & (r < hi + (hi == RADIUS_BINS[-1]))].mean()
-                        for lo, hi in zip(RADIUS_BINS[:-1], RADIUS_BINS[1:])] + [dark.mean()])
+        per = [rings(im) + [C.image_stats(im)["frac_dark"]] for im in imgs]
         med = np.median(np.array(per), 0)
         print(f"| {name} | {len(per)} | " + " | ".join(f"{v:.3f}" for v in med) + " |", flush=True)
 

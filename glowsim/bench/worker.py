@@ -65,19 +65,26 @@ def view_groups(views: Sequence[int], lockstep: int) -> list[tuple[int, ...]]:
     return [tuple(ordered[i:i + size]) for i in range(0, len(ordered), size)]
 
 
+#: A view's fixed work in a group (prepare, final frame, files) in evaluations of ``nf`` (measured:
+#: ~0.3 s per item of ``default`` against ~29 ms per ``nf`` evaluation).
+VIEW_COST = 10.0
+
+
 def costliest_first(units: Sequence[Unit], runs: Sequence[SceneRun]) -> list[Unit]:
     """The units in the order to hand them out: costliest first (longest-processing-time-first
     scheduling), so that the workers finish together instead of one waiting out a long group at the
     end. A unit's cost is its views times the frames its strategy expects to evaluate per view
-    (``Strategy.expected_frames`` under the run's optimiser settings) plus one for the final frame;
-    ties keep the given order. Only the order of the work changes, never a result: every group's
-    bits are its own (see the module docstring)."""
+    (``Strategy.expected_frames`` under the run's optimiser settings) weighted by their relative
+    cost (``Strategy.frame_cost``), plus a view's fixed work (preparing it, the final frame and
+    its files: about ten evaluations); ties keep the given order. Only the order of the work
+    changes, never a result: every group's bits are its own (see the module docstring)."""
     from glowsim.strategies.registry import STRATEGIES
 
-    def cost(unit: Unit) -> int:
+    def cost(unit: Unit) -> float:
         settings = runs[unit.run].config.protocol.optimizer
-        frames = STRATEGIES.get(unit.group.strategy).expected_frames(settings)
-        return len(unit.group.views) * (1 + max(0, int(frames)))
+        cls = STRATEGIES.get(unit.group.strategy)
+        frames = max(0, int(cls.expected_frames(settings)))
+        return len(unit.group.views) * (VIEW_COST + frames * float(cls.frame_cost))
 
     return sorted(units, key=cost, reverse=True)      # sorted() is stable: ties keep the order
 

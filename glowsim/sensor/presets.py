@@ -23,6 +23,7 @@ D435_GLARE_EXPONENT = 5
 D435_GLARE_CORE_PX = 120
 D435_GAMMA_REFERENCE = 3
 D435_GLARE_TINT = (1, 1, 1)
+D435_VIGNETTING_EXPONENT = 2
 # ---- end of calibrated constants
 
 
@@ -61,7 +62,8 @@ def _d435() -> SensorConfig:
     return SensorConfig(
         name="d435",
         optics=OpticsConfig(glare_fraction=D435_GLARE_FRACTION, glare_exponent=D435_GLARE_EXPONENT,
-                            glare_core_px=D435_GLARE_CORE_PX, glare_tint=D435_GLARE_TINT),
+                            glare_core_px=D435_GLARE_CORE_PX, glare_tint=D435_GLARE_TINT,
+                            vignetting_exponent=float(D435_VIGNETTING_EXPONENT)),
         pixel=PixelConfig(radiometric_constant=D435_RADIOMETRIC_CONSTANT),
         isp=IspConfig(gamma_reference=D435_GAMMA_REFERENCE),
     )

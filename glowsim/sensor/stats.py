@@ -23,6 +23,10 @@ CLIP_LEVEL = 250          # a channel at or above this code is blown out
 DARK_LEVEL = 25           # luma below this is dark
 HALO_RINGS_PX: tuple[tuple[float, float], ...] = ((0, 8), (8, 16), (16, 32), (32, 64), (64, 128))
 HALO_MIN_PIXELS = 50      # a blown-out region smaller than this is a glint, not a source
+# Rings of distance from the frame's centre, over half its diagonal (1: the corner), in which
+# `dark_by_radius` counts dark pixels; `frac_dark_outer` is the dark fraction beyond OUTER_RADIUS
+RADIUS_BINS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 0.9, 1.0)
+OUTER_RADIUS = 0.75
 
 
 def luma(img: np.ndarray) -> np.ndarray:
@@ -33,16 +37,39 @@ def luma(img: np.ndarray) -> np.ndarray:
 def image_stats(img: np.ndarray) -> dict[str, float]:
     """Statistics of one uint8 (H, W, 3) image: mean, median and standard deviation of Y, the
     blown-out fraction (any channel ≥ 250), the dark fraction (Y < 25), and the colour of the
-    mid-tones (Y ≥ 25 and every channel < 250) as ratios of channel means R/G and B/G."""
+    mid-tones (Y ≥ 25 and every channel < 250) as ratios of channel means R/G and B/G, and the
+    dark fraction of the frame's edges and corners (`frac_dark_outer`: beyond `OUTER_RADIUS` of
+    half the diagonal from the centre; NaN for a frame too small to have any), which says how the
+    light falls off towards the border."""
     x = img.astype(np.float64)
     y = luma(x)
     mid = mid_tones(x, y)
     c = x[mid].mean(0) if mid.any() else np.ones(3)
+    dark = y < DARK_LEVEL
+    outer = centre_distance(dark.shape) >= OUTER_RADIUS
     return {"mean_y": float(y.mean()), "median_y": float(np.median(y)),
             "frac_clipped": float((x.max(-1) >= CLIP_LEVEL).mean()),
-            "frac_dark": float((y < DARK_LEVEL).mean()), "std_y": float(y.std()),
+            "frac_dark": float(dark.mean()), "std_y": float(y.std()),
+            "frac_dark_outer": float(dark[outer].mean()) if outer.any() else float("nan"),
             "red_green": float(c[0] / max(c[1], 1e-6)), "blue_green": float(c[2] / max(c[1], 1e-6)),
             "detail": detail(img)}
+
+
+def centre_distance(shape: tuple[int, int]) -> np.ndarray:
+    """(H, W) distance of each pixel centre from the frame's centre over half the diagonal (the
+    corners' outer edge is 1)."""
+    h, w = shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    return np.hypot(yy - (h - 1) / 2, xx - (w - 1) / 2) / np.hypot(h / 2, w / 2)
+
+
+def dark_by_radius(img: np.ndarray, bins: Sequence[float] = RADIUS_BINS) -> list[float]:
+    """The dark fraction (Y < 25) of an (H, W, 3) image in each ring [bins[i], bins[i+1]) of
+    `centre_distance` (the last ring closed)."""
+    dark = luma(np.asarray(img).astype(np.float64)) < DARK_LEVEL
+    r = centre_distance(dark.shape)
+    return [float(dark[(r >= lo) & (r < hi + (hi == bins[-1]))].mean())
+            for lo, hi in zip(bins[:-1], bins[1:])]
 
 
 def halo_profile(img: np.ndarray, rings: Sequence[tuple[float, float]] = HALO_RINGS_PX
@@ -117,5 +144,6 @@ def summarise_halo(images: Iterable[np.ndarray]) -> dict:
     return {"rings_px": [list(r) for r in HALO_RINGS_PX], "median_luma": med, "images": len(profiles)}
 
 
-__all__ = ["CLIP_LEVEL", "DARK_LEVEL", "HALO_RINGS_PX", "luma", "image_stats", "detail", "halo_profile",
-           "summarise", "summarise_halo"]
+__all__ = ["CLIP_LEVEL", "DARK_LEVEL", "HALO_RINGS_PX", "OUTER_RADIUS", "RADIUS_BINS", "luma",
+           "image_stats", "detail", "halo_profile", "centre_distance", "dark_by_radius", "summarise",
+           "summarise_halo"]

@@ -254,6 +254,9 @@ class Strategy(ABC):
     description: ClassVar[str] = ""
     #: True for upper bounds that use the ground truth (shown as such, never as a competitor).
     uses_ground_truth: ClassVar[bool] = False
+    #: The compute of one of its evaluations relative to a capture and one forward pass of the
+    #: detector and the flow (`nf`'s): a scheduling hint only, with `expected_frames`.
+    frame_cost: ClassVar[float] = 1.0
 
     @abstractmethod
     def run(self, context: StrategyContext) -> StrategyResult:

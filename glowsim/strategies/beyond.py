@@ -35,6 +35,7 @@ class NfGradCmaStrategy(OptimizingStrategy):
                    "at the protocol's budget")
     objective = staticmethod(nf_grad_objective)
     optimizer_name: ClassVar[str] = "cma"
+    frame_cost = 1.5      # nf_grad's objective
 
     def make_optimizer(self, context: StrategyContext) -> Any:
         return make_optimizer(self.optimizer_name, len(context.space.names),

@@ -63,6 +63,7 @@ class GradientDescentStrategy(Strategy):
 
     base_options: ClassVar[dict[str, Any]] = {}
     kind: ClassVar[str] = ""
+    frame_cost = 6.0      # a differentiable capture and a second-order backward pass per step, batch 1
 
     @classmethod
     def expected_frames(cls, settings: Any) -> int:

@@ -106,6 +106,7 @@ class NfGradStrategy(OptimizingStrategy):
     description = ("the paper's method: minimise the mean |d log p / dI| over the detected boxes "
                    "(whole image if none) with the protocol's optimiser")
     objective = staticmethod(nf_grad_objective)
+    frame_cost = 1.5      # the backward pass to the pixels (measured: 45 ms per frame against nf's 29)
 
 
 #: The paper's four conditions, in Table III order.

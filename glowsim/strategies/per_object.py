@@ -108,6 +108,7 @@ class NfGradPerObjectStrategy(Strategy):
     description = ("the paper's future work: nf_grad optimised per object region (proposals of a "
                    "first frame), one frame per region, detections fused by class-aware NMS")
     base_options: ClassVar[dict[str, Any]] = {}
+    frame_cost = 1.5      # nf_grad's objective
 
     def run(self, context: StrategyContext) -> StrategyResult:
         from glowsim.perception.detector import Detections

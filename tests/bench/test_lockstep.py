@@ -94,8 +94,8 @@ def test_groups_are_the_protocols_never_the_jobs():
 
 
 def test_the_costliest_groups_are_handed_out_first(tmp_path):
-    """Longest-processing-time-first: a 16-view GA group before a 3-view one, both before any
-    group of a strategy that evaluates no frames; ties keep the plan's order."""
+    """Longest-processing-time-first: nf_grad's costlier evaluations before nf's, a 16-view GA
+    group before a 3-view one, all before the groups of strategies that evaluate few frames."""
     from glowsim.bench.worker import Group, SceneRun, Unit, costliest_first
 
     protocol = load_protocol("paper")
@@ -105,8 +105,8 @@ def test_the_costliest_groups_are_handed_out_first(tmp_path):
     plan = [Unit(0, Group(s, c, c)) for c in chunks for s in ("default", "nf", "nf_grad",
                                                               "shim_gradient")]
     order = [(u.group.strategy, len(u.group.views)) for u in costliest_first(plan, runs)]
-    assert order == [("nf", 16), ("nf_grad", 16), ("nf", 3), ("nf_grad", 3),
-                     ("shim_gradient", 16), ("shim_gradient", 3), ("default", 16), ("default", 3)]
+    assert order == [("nf_grad", 16), ("nf", 16), ("nf_grad", 3), ("nf", 3),
+                     ("shim_gradient", 16), ("default", 16), ("shim_gradient", 3), ("default", 3)]
     assert sorted(costliest_first(plan, runs)) == sorted(plan)       # the same units, reordered
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ REPO = Path(__file__).resolve().parents[2]
 def _load():
     spec = importlib.util.spec_from_file_location("calibrate", REPO / "benchmarks" / "calibration" / "calibrate.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod        # as an import would (dataclasses look their module up)
     spec.loader.exec_module(mod)
     return mod
 
@@ -34,7 +36,7 @@ def test_image_statistics():
 def test_preset_block_is_what_the_script_rewrites():
     text = (REPO / "glowsim" / "sensor" / "presets.py").read_text()
     for name in ("D435_RADIOMETRIC_CONSTANT", "D435_GLARE_FRACTION", "D435_GLARE_EXPONENT",
-                 "D435_GAMMA_REFERENCE"):
+                 "D435_GAMMA_REFERENCE", "D435_VIGNETTING_EXPONENT"):
         assert len(re.findall(rf"^{name} = .*$", text, flags=re.M)) == 1, name
 
 
@@ -106,3 +108,29 @@ def test_where_profile_finds_structure_in_the_band_that_has_it(repo_script):
     assert far > 2.0 and mid < 0.5 and far > 10 * mid
     assert 0.3 < far_share < 0.7 and far_median == 60.0
     assert mod.where_profile(np.full((64, 64, 3), 60, np.uint8)) is None   # no lamp, no bands
+
+
+def test_the_vignetting_exponent_darkens_the_border_and_enters_the_fit():
+    """simulate applies the constants' cos^n θ (n = 0: none); with fit_vignetting the exponent is
+    fitted (within its bounds) and the border's dark fraction is in the loss."""
+    cal = _load()
+    from glowsim.sensor.synthetic import backlit_hdr
+
+    lit = [backlit_hdr(96, 128, seed=1)]
+    dark = [backlit_hdr(96, 128, seed=1, lamp_radiance=0.0)]
+    views = cal.split_views(lit, dark, 100.0, [40.0], beta=2.0)     # a wide lens: strong cos^n
+    c = {"radiometric_constant": 3e4, "glare_fraction": 0.05, "gamma_reference": 3.0,
+         "lamp_radiance": 100.0}
+    flat, strong = (cal.image_stats(cal.simulate(views, dict(c, vignetting_exponent=n))[0])
+                    for n in (0.0, 4.0))
+    assert strong["frac_dark_outer"] > flat["frac_dark_outer"]
+    assert strong["mean_y"] < flat["mean_y"]
+    ref = dict(cal.measure(cal.simulate(views, dict(c, vignetting_exponent=1.0))))
+    assert cal.loss_of(dict(ref, frac_dark_outer=2 * ref["frac_dark_outer"]), ref) == pytest.approx(
+        cal.loss_of(ref, ref))                                     # not in the loss by default
+    assert cal.loss_of(dict(ref, frac_dark_outer=2 * ref["frac_dark_outer"]), ref,
+                       outer_dark=True) == pytest.approx(cal.loss_of(ref, ref) + np.log(2) ** 2)
+    values, _, _ = cal.fit(views, ref, 100.0, False, False, dict(c, vignetting_exponent=3.0), 12,
+                           fit_vignetting=True)
+    lo, hi = cal.VIGNETTING_BOUNDS
+    assert lo <= values["vignetting_exponent"] <= hi and values["vignetting_exponent"] != 3.0

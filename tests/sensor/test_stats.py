@@ -54,3 +54,22 @@ def test_image_stats_on_a_known_image():
     s = image_stats(img)                   # the rest (40 %) dark
     assert s["frac_clipped"] == pytest.approx(0.2) and s["frac_dark"] == pytest.approx(0.4)
     assert s["red_green"] == pytest.approx(1.8) and s["blue_green"] == pytest.approx(1.1)
+
+
+def test_dark_by_radius_counts_the_dark_pixels_of_each_ring_from_the_centre():
+    from glowsim.sensor.stats import OUTER_RADIUS, RADIUS_BINS, centre_distance, dark_by_radius
+
+    h, w = 120, 160
+    r = centre_distance((h, w))
+    assert r.min() < 0.01 and 0.98 < r.max() <= 1.0           # the corner pixels' centres
+    img = np.full((h, w, 3), 120, np.uint8)
+    img[r >= 0.75] = 5                                          # dark edges and corners only
+    rings = dark_by_radius(img)
+    assert len(rings) == len(RADIUS_BINS) - 1
+    assert rings[:3] == [0.0, 0.0, 0.0] and rings[3:] == [1.0, 1.0]
+    s = image_stats(img)
+    assert OUTER_RADIUS == 0.75 and s["frac_dark_outer"] == 1.0
+    assert s["frac_dark"] == pytest.approx(float((r >= 0.75).mean()))
+    img[(r >= 0.9)] = 120                                       # light the corners: half the band
+    assert dark_by_radius(img)[3:] == [1.0, 0.0]
+    assert 0.0 < image_stats(img)["frac_dark_outer"] < 1.0
