@@ -360,6 +360,11 @@ TOLERANCE = {"detail": ("rel", 0.20), "mean_y": ("rel", 0.20), "frac_clipped": (
              "red_green": ("abs", 0.10), "blue_green": ("abs", 0.10), "halo": ("rel", 0.20)}
 
 
+#: Statistics the table reports against the real ones without being a bar of the calibration (the
+#: issue's bars are the others): the visible structure, and where the dark pixels are
+REPORTED_ONLY = ("detail", "frac_dark_outer")
+
+
 def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dict]:
     """Every statistic, real against simulated, for both conditions, with its tolerance: ±20 %
     for luma and fractions and each halo ring, ±0.1 for the colour ratios."""
@@ -375,7 +380,7 @@ def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dic
             rows.append({"condition": cond, "statistic": name, "real": round(float(real_v), 4),
                          "simulated": round(float(sim_v), 4),
                          "error": round(float(err), 4), "tolerance": f"±{tol:.0%}" if kind == "rel" else f"±{tol}",
-                         "ok": bool(abs(err) <= tol)})
+                         "ok": bool(abs(err) <= tol), "bar": name not in REPORTED_ONLY})
     return rows
 
 
@@ -384,8 +389,11 @@ def markdown_table(rows: list[dict]) -> str:
              "|---|---|---|---|---|---|---|"]
     for r in rows:
         err = f"{r['error']:+.1%}" if r["tolerance"].endswith("%") else f"{r['error']:+.3f}"
+        within = "yes" if r["ok"] else "**no**"
+        if not r.get("bar", True):
+            within += " (reported)"
         lines.append(f"| {r['condition']} | {r['statistic']} | {r['real']:.3f} | {r['simulated']:.3f} | "
-                     f"{err} | {r['tolerance']} | {'yes' if r['ok'] else '**no**'} |")
+                     f"{err} | {r['tolerance']} | {within} |")
     return "\n".join(lines)
 
 
@@ -534,7 +542,7 @@ def main() -> None:
     sim_imgs, auto_imgs = simulate(views, values), simulate(views, values, auto=True)
     sim, sim_auto = measure(sim_imgs), measure(auto_imgs)      # what the figure shows
     table = comparison(ref, sim, ref_auto, sim_auto)
-    ok = all(row["ok"] for row in table)
+    ok = all(row["ok"] for row in table if row["bar"])     # the calibration's bars
     result = {"reference": ref, "reference_auto": ref_auto, "readme": README_STATS,
               "readme_auto": AUTO_README, "simulated": sim, "simulated_auto": sim_auto,
               "table": table, "all_within_tolerance": ok, "loss": loss, "fitted": values, "fixed": {

@@ -17,13 +17,13 @@ from glowsim.sensor.optics import OpticsConfig
 from glowsim.sensor.pixel import PixelConfig
 
 # ---- calibrated constants (benchmarks/calibration/calibrate.py --write-preset rewrites this block)
-D435_RADIOMETRIC_CONSTANT = 1768.68
-D435_GLARE_FRACTION = 0.457724
+D435_RADIOMETRIC_CONSTANT = 1816.29
+D435_GLARE_FRACTION = 0.434503
 D435_GLARE_EXPONENT = 5
 D435_GLARE_CORE_PX = 120
 D435_GAMMA_REFERENCE = 3
 D435_GLARE_TINT = (1, 1, 1)
-D435_VIGNETTING_EXPONENT = 2
+D435_VIGNETTING_EXPONENT = 1.25847
 # ---- end of calibrated constants
 
 

@@ -86,9 +86,10 @@ def test_same_run_twice_is_identical_and_reuses_everything(tmp_path, renders):
 
 
 def test_resume_after_kill(tmp_path, renders, monkeypatch):
-    """Killed while writing the items of the nf group of views {0, 1} (view 0 written, view 1
-    not): the resumed run recomputes that group whole, writes only view 1, and gives the bits of
-    an uninterrupted run."""
+    """Killed while writing the items of the default group of views {0, 1} (the costliest groups
+    run first: nf_grad and nf on {0, 1}, nf_grad on {2}; then default's view 0 is not written):
+    the resumed run recomputes that group whole, writes only what is missing, and gives the bits
+    of an uninterrupted run."""
     log = tmp_path / "items.log"
     monkeypatch.setenv("BENCH_FAKES_LOG", str(log))
     monkeypatch.setenv("BENCH_FAKES_FAIL_AT", "6")
@@ -102,7 +103,7 @@ def test_resume_after_kill(tmp_path, renders, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         run(tmp_path, renders, out="killed")
     first = log.read_text().splitlines()
-    assert first == ["0 default", "1 default", "0 auto", "1 auto", "0 nf", "1 nf"]
+    assert first == ["0 nf_grad", "1 nf_grad", "0 nf", "1 nf", "2 nf_grad", "0 default"]
     items = sorted((tmp_path / "killed" / "items").rglob("view_*.json"))
     assert len(items) == 5
     stamps = {p: p.stat().st_mtime_ns for p in items}
