@@ -406,8 +406,6 @@ def write_preset(values: dict[str, float]) -> None:
                       ("D435_GLARE_CORE_PX", "glare_core_px"),
                       ("D435_GAMMA_REFERENCE", "gamma_reference"), ("D435_GLARE_TINT", "glare_tint"),
                       ("D435_VIGNETTING_EXPONENT", "vignetting_exponent")):
-        if key not in values:
-            continue
         value = values[key]
         literal = f"({', '.join(f'{v:.4g}' for v in value)})" if isinstance(value, tuple) else f"{value:.6g}"
         text, n = re.subn(rf"^{name} = .*$", f"{name} = {literal}", text, flags=re.M)

@@ -137,7 +137,7 @@ def dark_by_radius(views, constants: dict) -> None:
     from glowsim.sensor.stats import dark_by_radius as rings
 
     def row(name: str, imgs) -> None:
-        per = [rings(im) + [C.image_stats(im)["frac_dark"]] for im in imgs]
+        per = [rings(im) + rings(im, (0.0, 1.0)) for im in imgs]     # the rings, the whole frame
         med = np.median(np.array(per), 0)
         print(f"| {name} | {len(per)} | " + " | ".join(f"{v:.3f}" for v in med) + " |", flush=True)
 

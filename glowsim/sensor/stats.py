@@ -46,11 +46,10 @@ def image_stats(img: np.ndarray) -> dict[str, float]:
     mid = mid_tones(x, y)
     c = x[mid].mean(0) if mid.any() else np.ones(3)
     dark = y < DARK_LEVEL
-    outer = centre_distance(dark.shape) >= OUTER_RADIUS
     return {"mean_y": float(y.mean()), "median_y": float(np.median(y)),
             "frac_clipped": float((x.max(-1) >= CLIP_LEVEL).mean()),
             "frac_dark": float(dark.mean()), "std_y": float(y.std()),
-            "frac_dark_outer": float(dark[outer].mean()) if outer.any() else float("nan"),
+            "frac_dark_outer": _ring_fractions(dark, (OUTER_RADIUS, 1.0))[0],
             "red_green": float(c[0] / max(c[1], 1e-6)), "blue_green": float(c[2] / max(c[1], 1e-6)),
             "detail": detail(img)}
 
@@ -65,11 +64,19 @@ def centre_distance(shape: tuple[int, int]) -> np.ndarray:
 
 def dark_by_radius(img: np.ndarray, bins: Sequence[float] = RADIUS_BINS) -> list[float]:
     """The dark fraction (Y < 25) of an (H, W, 3) image in each ring [bins[i], bins[i+1]) of
-    `centre_distance` (the last ring closed)."""
-    dark = luma(np.asarray(img).astype(np.float64)) < DARK_LEVEL
-    r = centre_distance(dark.shape)
-    return [float(dark[(r >= lo) & (r < hi + (hi == bins[-1]))].mean())
-            for lo, hi in zip(bins[:-1], bins[1:])]
+    `centre_distance` (the last ring closed: bins (0, 1) is the whole frame)."""
+    return _ring_fractions(luma(np.asarray(img).astype(np.float64)) < DARK_LEVEL, bins)
+
+
+def _ring_fractions(mask: np.ndarray, bins: Sequence[float]) -> list[float]:
+    """The share of `mask` in each ring of `centre_distance` (`dark_by_radius`); NaN for a ring
+    with no pixel centre in it (a frame too small)."""
+    r = centre_distance(mask.shape)
+    out = []
+    for lo, hi in zip(bins[:-1], bins[1:]):
+        ring = (r >= lo) & (r < hi + (hi == bins[-1]))
+        out.append(float(mask[ring].mean()) if ring.any() else float("nan"))
+    return out
 
 
 def halo_profile(img: np.ndarray, rings: Sequence[tuple[float, float]] = HALO_RINGS_PX

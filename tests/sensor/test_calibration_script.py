@@ -2,9 +2,7 @@
 benchmark run, see docs/sensor-model.md)."""
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,16 +11,13 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("calibrate", REPO / "benchmarks" / "calibration" / "calibrate.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod        # as an import would (dataclasses look their module up)
-    spec.loader.exec_module(mod)
-    return mod
+@pytest.fixture
+def cal(repo_script):
+    """benchmarks/calibration/calibrate.py, imported by path."""
+    return repo_script("benchmarks/calibration/calibrate.py")
 
 
-def test_image_statistics():
-    cal = _load()
+def test_image_statistics(cal):
     img = np.zeros((10, 10, 3), np.uint8)
     img[:2] = 255                       # 20 % clipped
     img[2:5] = (100, 100, 100)          # 30 % mid grey, the remaining 50 % black
@@ -40,8 +35,7 @@ def test_preset_block_is_what_the_script_rewrites():
         assert len(re.findall(rf"^{name} = .*$", text, flags=re.M)) == 1, name
 
 
-def test_simulate_mixes_the_glare_components(tmp_path):
-    cal = _load()
+def test_simulate_mixes_the_glare_components(cal, tmp_path):
     from glowsim.sensor.synthetic import backlit_hdr
 
     lit = [backlit_hdr(32, 48, seed=1)]
@@ -58,8 +52,7 @@ def test_simulate_mixes_the_glare_components(tmp_path):
     assert (tmp_path / "f.png").stat().st_size > 0
 
 
-def test_the_script_runs_end_to_end_on_a_stand_in(tmp_path, monkeypatch):
-    cal = _load()
+def test_the_script_runs_end_to_end_on_a_stand_in(cal, tmp_path, monkeypatch):
     if not cal.REFERENCE.exists():
         pytest.skip("the reference captures (../shared/reference) are not on this machine")
     monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--max-evals", "4", "--beta", "2.0",
@@ -75,10 +68,9 @@ def test_the_script_runs_end_to_end_on_a_stand_in(tmp_path, monkeypatch):
     assert ("auto", "red_green") in rows and ("default", "halo 0-8 px") in rows
 
 
-def test_lamp_rgb_scales_the_renders_own_lamp():
+def test_lamp_rgb_scales_the_renders_own_lamp(cal):
     """The scene value the script prints: the render's lamp (grey, or the scene's own colour) times
     the fitted level, recoloured by the fitted raw factors; a raw factor of 1 keeps the colour."""
-    cal = _load()
     own = (515.8, 111.3, 131.2)
     assert cal.lamp_rgb({"lamp_radiance": 1.1}, own) == pytest.approx(tuple(1.1 * v for v in own), rel=1e-6)
     assert cal.lamp_rgb({"lamp_radiance": 50.0}) == pytest.approx((50.0, 50.0, 50.0), rel=1e-6)
@@ -88,8 +80,7 @@ def test_lamp_rgb_scales_the_renders_own_lamp():
     assert raw1 / raw0 == pytest.approx((1.2, 1.0, 0.9), rel=1e-6)
 
 
-def test_detail_enters_the_loss_only_with_a_weight():
-    cal = _load()
+def test_detail_enters_the_loss_only_with_a_weight(cal):
     ref = {"mean_y": 80.0, "frac_clipped": 0.06, "frac_dark": 0.16, "median_y": 60.0, "std_y": 62.0,
            "detail": 3.2}
     sim = dict(ref, detail=1.6)                        # everything right but half the detail
@@ -110,10 +101,9 @@ def test_where_profile_finds_structure_in_the_band_that_has_it(repo_script):
     assert mod.where_profile(np.full((64, 64, 3), 60, np.uint8)) is None   # no lamp, no bands
 
 
-def test_the_vignetting_exponent_darkens_the_border_and_enters_the_fit():
+def test_the_vignetting_exponent_darkens_the_border_and_enters_the_fit(cal):
     """simulate applies the constants' cos^n θ (n = 0: none); with fit_vignetting the exponent is
     fitted (within its bounds) and the border's dark fraction is in the loss."""
-    cal = _load()
     from glowsim.sensor.synthetic import backlit_hdr
 
     lit = [backlit_hdr(96, 128, seed=1)]

@@ -70,6 +70,7 @@ def test_dark_by_radius_counts_the_dark_pixels_of_each_ring_from_the_centre():
     s = image_stats(img)
     assert OUTER_RADIUS == 0.75 and s["frac_dark_outer"] == 1.0
     assert s["frac_dark"] == pytest.approx(float((r >= 0.75).mean()))
+    assert dark_by_radius(img, (0.0, 1.0)) == [pytest.approx(s["frac_dark"])]   # the whole frame
     img[(r >= 0.9)] = 120                                       # light the corners: half the band
     assert dark_by_radius(img)[3:] == [1.0, 0.0]
     assert 0.0 < image_stats(img)["frac_dark_outer"] < 1.0
