@@ -21,6 +21,17 @@ unoccluded objects alone (visible fraction >= UNOCCLUDED: at most a tenth hidden
 and writes JSON (`--out`). `--sensor SECTION.FIELD=VALUE` changes a constant of the protocol's sensor
 preset (e.g. `optics.glare=false`, `pixel.shot_noise=false`, `pixel.read_noise=false`) to ask
 which part of the camera defeats the detector.
+
+`--objectives nf,nf_grad` also evaluates the strategies' own objectives
+(`glowsim.strategies.objectives.OBJECTIVES`, the functions the optimisers minimise) on every
+captured frame and reports, per objective, the correct detections at each view's best setting *by
+that objective* (an exhaustive search of the settings in place of the GA), beside the grid's own
+per-view best (an oracle over the same settings) and the mean per-view Spearman rank correlation
+between the objective and the correct count (negative: lower objective, more found). It separates
+the objective from the search: an objective whose grid minimum finds few objects fails whatever
+the optimiser.
+
+    python benchmarks/experiments/hand_picked.py --views 83 --grid --objectives nf,nf_grad --out out/objective_grid.json
 """
 from __future__ import annotations
 
@@ -132,6 +143,9 @@ def main() -> None:
                          "out/ablation_scenes/), e.g. ambient=0.5")
     ap.add_argument("--sensor", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                     help="change a sensor constant (repeatable), e.g. optics.glare=false")
+    ap.add_argument("--objectives", default="", metavar="NAME,NAME",
+                    help="also evaluate these strategy objectives (nf, nf_grad) on every frame")
+    ap.add_argument("--flow", type=Path, default=None, help="flow weights (default: shipped)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -149,6 +163,8 @@ def main() -> None:
     from glowsim.sensor.params import CameraParams
     from glowsim.sensor.presets import preset
     from glowsim.errors import UserError
+    from glowsim.perception.weights import load_flow
+    from glowsim.strategies.objectives import OBJECTIVES, Perception
 
     protocol = load_protocol(args.protocol)
     scene = args.scene or Path(DEFAULT_SCENE)
@@ -176,6 +192,13 @@ def main() -> None:
             raise SystemExit(f"--sensor: {exc}") from None
     cam = Camera(config)
     det = load_detector(args.detector)
+    objectives = [o.strip() for o in args.objectives.split(",") if o.strip()]
+    unknown = [o for o in objectives if o not in OBJECTIVES]
+    if unknown:
+        raise SystemExit(f"--objectives: unknown {', '.join(unknown)}; choose from {', '.join(OBJECTIVES)}")
+    perception = Perception(det, load_flow(args.flow, detector_path=args.detector)) if objectives else None
+    per_view_correct: list[list[int]] = []                        # view: correct per setting
+    per_view_objective: dict[str, list[list[float]]] = {o: [] for o in objectives}
     conf, iou = protocol.scoring.confidence, protocol.scoring.iou
     base = CameraParams.default()
     params = {n: base.replace(**o) for n, o in settings.items()}
@@ -196,15 +219,22 @@ def main() -> None:
         names = list(params)
         seed = derive_seed(protocol.root_seed, "hand_picked", v)
         dets = []
+        values: dict[str, list[float]] = {o: [] for o in objectives}
         for k in range(0, len(names), CHUNK):
             chunk = names[k:k + CHUNK]
             cap = cam.capture(prep, [params[n] for n in chunk], [seed] * len(chunk))
             with torch.inference_mode():
                 dets.extend(det.detect(cap.images))
+            for o in objectives:
+                values[o].extend(OBJECTIVES[o](perception, cap.images).tolist())
+        for o in objectives:
+            per_view_objective[o].append(values[o])
         found = np.zeros(len(anns), bool)
+        view_correct = []
         for n, d in zip(names, dets):
             d = DetectionSet.named(d, det.classes)      # class indices -> names, as the runner
             m = match_detections(d, gt, iou_threshold=iou, confidence=conf)
+            view_correct.append(int(m.tp))
             t = tally[n]
             t["correct"] += m.tp
             t["false"] += m.fp
@@ -212,6 +242,7 @@ def main() -> None:
             found[m.gt_index[m.correct]] = True
             for gi in m.gt_index[m.correct]:
                 t["per_class"][gt.labels[gi]] += 1
+        per_view_correct.append(view_correct)
         for gi in np.flatnonzero(~gt.ignore):
             detectable[gt.labels[gi]][0] += int(found[gi])
             detectable[gt.labels[gi]][1] += 1
@@ -231,12 +262,48 @@ def main() -> None:
     print(f"\ndetectable under some setting of the {len(settings)}: {n_found} of {n_objects} "
           f"({n_found / max(n_objects, 1):.3f}); per class: "
           + ", ".join(f"{c} {f}/{n}" for c, (f, n) in detectable.items()))
+    by_objective = objective_report(per_view_correct, per_view_objective, params)
+    if by_objective:
+        best = int(np.sum(np.max(np.array(per_view_correct), axis=1)))
+        print(f"\nper view, the best of the {len(settings)} settings: {best} correct (an oracle over them)")
+        print("\n| objective | correct at its per-view minimum | mean Spearman rho (objective, correct) "
+              "| views with rho < 0 | median exposure chosen |")
+        print("|---|---|---|---|---|")
+        for o, r in by_objective.items():
+            print(f"| {o} | {r['correct_at_minimum']} | {r['mean_spearman']:+.3f} | "
+                  f"{r['views_negative']} of {r['views_ranked']} | {r['median_exposure']:.0f} |")
     write_json_atomic(args.out, {"protocol": protocol.name, "views": views, "objects": n_objects,
+                                 "objectives": by_objective,
                                  "detectable": n_found, "detectable_fraction": n_found / max(n_objects, 1),
                                  "detectable_per_class": detectable,
                                  "sensor_changes": args.sensor,
                                  "unoccluded_objects": n_unoccluded, "unoccluded_min_fraction": UNOCCLUDED,
                                  "confidence": conf, "iou": iou, "settings": tally})
+
+
+def objective_report(correct: list[list[int]], objective: dict[str, list[list[float]]],
+                     params: dict) -> dict[str, dict]:
+    """Per objective: correct detections at each view's minimum of it (first minimum on ties),
+    the mean over views of Spearman's rho between it and the correct count (views where either is
+    constant are left out), how many views have rho < 0, and the median exposure chosen."""
+    from scipy.stats import spearmanr
+
+    out = {}
+    names = list(params)
+    c = np.asarray(correct, dtype=np.float64)
+    for o, values in objective.items():
+        v = np.asarray(values, dtype=np.float64)
+        pick = np.argmin(v, axis=1)
+        rhos = [spearmanr(v[i], c[i]).statistic for i in range(len(c))
+                if np.ptp(c[i]) > 0 and np.ptp(v[i][np.isfinite(v[i])]) > 0]
+        rhos = [r for r in rhos if np.isfinite(r)]
+        chosen = [names[k] for k in pick]
+        out[o] = {"correct_at_minimum": int(c[np.arange(len(c)), pick].sum()),
+                  "mean_spearman": float(np.mean(rhos)) if rhos else float("nan"),
+                  "views_negative": int(sum(r < 0 for r in rhos)), "views_ranked": len(rhos),
+                  "chosen": chosen, "median_exposure": float(np.median(
+                      [params[n].exposure for n in chosen])) if chosen else float("nan")}
+    return out
 
 
 if __name__ == "__main__":

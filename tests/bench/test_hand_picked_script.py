@@ -28,3 +28,34 @@ def test_scene_with_defaults_refuses_an_unknown_name(tmp_path, repo_script):
         mod.scene_with_defaults(REPO / "scenes" / "tabletop_backlit.xml", ["ambeint=0.5"], tmp_path)
     with pytest.raises(SystemExit, match="NAME=VALUE"):
         mod.scene_with_defaults(REPO / "scenes" / "tabletop_backlit.xml", ["ambient"], tmp_path)
+
+
+def test_objective_report_scores_each_objective_at_its_own_minimum(repo_script):
+    from glowsim.sensor.params import CameraParams
+
+    mod = repo_script(SCRIPT)
+    base = CameraParams.default()
+    params = {"dark": base.replace(exposure=21), "mid": base.replace(exposure=166),
+              "bright": base.replace(exposure=1328)}
+    correct = [[0, 3, 1], [1, 0, 2]]                          # two views, three settings
+    good = [[5.0, 1.0, 2.0], [2.0, 3.0, 1.0]]                 # lowest where most are found
+    bad = [[0.5, 9.0, 4.0], [4.0, 0.1, 9.0]]                  # lowest where fewest are found
+    rep = mod.objective_report(correct, {"good": good, "bad": bad}, params)
+    assert rep["good"]["correct_at_minimum"] == 3 + 2
+    assert rep["bad"]["correct_at_minimum"] == 0 + 0
+    assert rep["good"]["mean_spearman"] == pytest.approx(-1.0)
+    assert rep["bad"]["mean_spearman"] == pytest.approx(1.0)
+    assert rep["good"]["views_negative"] == 2 and rep["bad"]["views_negative"] == 0
+    assert rep["good"]["chosen"] == ["mid", "bright"]
+    assert rep["good"]["median_exposure"] == pytest.approx((166 + 1328) / 2)
+
+
+def test_objective_report_leaves_out_views_where_nothing_varies(repo_script):
+    from glowsim.sensor.params import CameraParams
+
+    mod = repo_script(SCRIPT)
+    base = CameraParams.default()
+    params = {"a": base, "b": base.replace(exposure=332)}
+    rep = mod.objective_report([[0, 0], [0, 2]], {"nf": [[1.0, 2.0], [3.0, 1.0]]}, params)
+    assert rep["nf"]["views_ranked"] == 1                     # the first view found nothing either way
+    assert rep["nf"]["correct_at_minimum"] == 2
