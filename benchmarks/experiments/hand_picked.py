@@ -87,6 +87,23 @@ def parse_set(text: str) -> tuple[str, dict[str, float]]:
     return name.strip(), opts
 
 
+def white_balances(text: str) -> dict[str, dict[str, int]]:
+    """`--grid-wb`'s list: each kelvin a manual white balance, `auto` the camera's auto white
+    balance (exposure and the rest stay manual)."""
+    out: dict[str, dict[str, int]] = {}
+    for part in (p.strip() for p in text.split(",") if p.strip()):
+        if part == "auto":
+            out[part] = {"auto_white_balance": 1}
+        elif part.isdigit():
+            out[part] = {"white_balance": int(part)}
+        else:
+            raise SystemExit(f"--grid-wb {text!r}: {part!r} is neither a kelvin nor 'auto'; "
+                             "write e.g. 2800,4600,auto")
+    if not out:
+        raise SystemExit(f"--grid-wb {text!r}: list at least one white balance, e.g. 2800,4600,auto")
+    return out
+
+
 def parse_sensor(text: str) -> tuple[str, object]:
     key, _, value = text.partition("=")
     if not value or "." not in key:
@@ -133,7 +150,8 @@ def main() -> None:
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--grid", action="store_true", help="the settings of GRID, and detectability")
     ap.add_argument("--grid-wb", default="", metavar="K,K,...",
-                    help="with --grid: also every white balance (kelvin) listed, e.g. 2800,3400,4600,6500")
+                    help="with --grid: also every white balance listed (kelvin, or 'auto' for the "
+                         "camera's auto white balance), e.g. 2800,3400,4600,6500,auto")
     ap.add_argument("--out", type=Path, default=Path("out/hand_picked.json"))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--detector", type=Path, default=None, help="detector weights (default: shipped)")
@@ -178,11 +196,8 @@ def main() -> None:
     categories = [c["name"] for c in sorted(coco["categories"], key=lambda c: c["id"])]
     settings = dict(parse_set(s) for s in args.sets) if args.sets else (GRID if args.grid else HAND_PICKED)
     if args.grid and args.grid_wb:
-        try:
-            kelvins = [int(k) for k in args.grid_wb.split(",")]
-        except ValueError:
-            raise SystemExit(f"--grid-wb {args.grid_wb!r}: write kelvins as K,K,..., e.g. 2800,4600") from None
-        settings = {f"{n} wb{k}": {**o, "white_balance": k} for n, o in GRID.items() for k in kelvins}
+        settings = {f"{n} wb{k}": {**o, **wb} for n, o in GRID.items()
+                    for k, wb in white_balances(args.grid_wb).items()}
     settings = {"default": {}, **settings}
     config = preset(protocol.sensor.preset)
     if args.sensor:

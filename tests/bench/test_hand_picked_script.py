@@ -59,3 +59,14 @@ def test_objective_report_leaves_out_views_where_nothing_varies(repo_script):
     rep = mod.objective_report([[0, 0], [0, 2]], {"nf": [[1.0, 2.0], [3.0, 1.0]]}, params)
     assert rep["nf"]["views_ranked"] == 1                     # the first view found nothing either way
     assert rep["nf"]["correct_at_minimum"] == 2
+
+
+def test_grid_white_balances_take_kelvins_and_auto(repo_script):
+    mod = repo_script(SCRIPT)
+    assert mod.white_balances("2800, 4600,auto") == {
+        "2800": {"white_balance": 2800}, "4600": {"white_balance": 4600},
+        "auto": {"auto_white_balance": 1}}
+    with pytest.raises(SystemExit, match="neither a kelvin nor 'auto'"):
+        mod.white_balances("2800,warm")
+    with pytest.raises(SystemExit, match="at least one"):
+        mod.white_balances(" , ")
