@@ -164,6 +164,9 @@ def main() -> None:
     ap.add_argument("--objectives", default="", metavar="NAME,NAME",
                     help="also evaluate these strategy objectives (nf, nf_grad) on every frame")
     ap.add_argument("--flow", type=Path, default=None, help="flow weights (default: shipped)")
+    ap.add_argument("--noise-seed", type=int, default=None,
+                    help="another draw of the sensor noise (default: the script's own seeds); the "
+                         "spread of the counts over a few draws is the measurement's noise floor")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -232,7 +235,8 @@ def main() -> None:
         n_objects += int(np.sum(~gt.ignore))
         n_unoccluded += int(unocc.sum())
         names = list(params)
-        seed = derive_seed(protocol.root_seed, "hand_picked", v)
+        seed = (derive_seed(protocol.root_seed, "hand_picked", v) if args.noise_seed is None
+                else derive_seed(protocol.root_seed, "hand_picked", args.noise_seed, v))
         dets = []
         values: dict[str, list[float]] = {o: [] for o in objectives}
         for k in range(0, len(names), CHUNK):
@@ -291,7 +295,7 @@ def main() -> None:
                                  "objectives": by_objective,
                                  "detectable": n_found, "detectable_fraction": n_found / max(n_objects, 1),
                                  "detectable_per_class": detectable,
-                                 "sensor_changes": args.sensor,
+                                 "sensor_changes": args.sensor, "noise_seed": args.noise_seed,
                                  "unoccluded_objects": n_unoccluded, "unoccluded_min_fraction": UNOCCLUDED,
                                  "confidence": conf, "iou": iou, "settings": tally})
 
