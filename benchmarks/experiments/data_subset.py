@@ -31,30 +31,34 @@ def subset(source: Path, out: Path, drop: set[str]) -> dict:
     if not info_path.is_file():
         raise SystemExit(f"{source}: no dataset.json; pass a folder written by `glowsim data make`")
     info = json.loads(info_path.read_text())
-    kinds = set()
-    out.mkdir(parents=True, exist_ok=True)
-    digest = hashlib.sha256()
-    counts = {}
-    per_kind: dict[str, int] = {}
+    # filter and check everything before writing anything: a mistyped kind leaves `out` as it was
+    kinds: set = set()
+    subs = {}
     for split in SPLITS:
         coco = json.loads((source / f"{split}.json").read_text())
         kinds |= {img.get("lighting") for img in coco["images"]}
         images = [img for img in coco["images"] if img.get("lighting") not in drop]
         ids = {img["id"] for img in images}
-        for img in images:
-            per_kind[img.get("lighting")] = per_kind.get(img.get("lighting"), 0) + 1
-        anns = [a for a in coco["annotations"] if a["image_id"] in ids]
-        sub = dict(coco, images=images, annotations=anns)
-        text = json.dumps(sub, sort_keys=True)
-        digest.update(text.encode())
-        write_json_atomic(out / f"{split}.json", sub)
-        counts[split] = {"images": len(images), "annotations": len(anns)}
+        subs[split] = dict(coco, images=images,
+                           annotations=[a for a in coco["annotations"] if a["image_id"] in ids])
     unknown = drop - kinds
     if unknown:
         raise SystemExit(f"--drop {','.join(sorted(unknown))}: no image of {source} has that lighting; "
                          f"it has {', '.join(sorted(k for k in kinds if k))}")
     link = out / "images"
-    if link.is_symlink() or link.exists():
+    if link.exists() and not link.is_symlink():
+        raise SystemExit(f"{link} is a folder, not the link this script writes; pass another OUT")
+    out.mkdir(parents=True, exist_ok=True)
+    digest = hashlib.sha256()
+    per_kind: dict[str, int] = {}
+    for split, sub in subs.items():
+        for img in sub["images"]:
+            per_kind[img.get("lighting")] = per_kind.get(img.get("lighting"), 0) + 1
+        digest.update(json.dumps(sub, sort_keys=True).encode())
+        write_json_atomic(out / f"{split}.json", sub)
+    counts = {split: {"images": len(sub["images"]), "annotations": len(sub["annotations"])}
+              for split, sub in subs.items()}
+    if link.is_symlink():
         link.unlink()
     os.symlink((source / "images").resolve(), link)
     entry = {k: v for k, v in info.items() if k not in ("hash", "counts", "command", "lighting")}

@@ -48,5 +48,12 @@ def test_subset_drops_the_named_lighting_from_both_splits(tmp_path, repo_script)
 def test_subset_refuses_a_lighting_no_image_has(tmp_path, repo_script):
     mod = repo_script(SCRIPT)
     _fake_set(tmp_path / "src")
+    first = mod.subset(tmp_path / "src", tmp_path / "sub", {"dim"})
+    before = {f.name: f.read_bytes() for f in (tmp_path / "sub").glob("*.json")}
     with pytest.raises(SystemExit, match="no image of .* has that lighting"):
         mod.subset(tmp_path / "src", tmp_path / "sub", {"dimm"})
+    assert {f.name: f.read_bytes() for f in (tmp_path / "sub").glob("*.json")} == before   # nothing lost
+    assert first["dropped_lighting"] == ["dim"]
+    with pytest.raises(SystemExit, match="no image of .* has that lighting"):
+        mod.subset(tmp_path / "src", tmp_path / "never", {"dimm"})
+    assert not (tmp_path / "never").exists()                  # nothing written for a mistake
