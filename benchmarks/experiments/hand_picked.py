@@ -87,6 +87,15 @@ def parse_set(text: str) -> tuple[str, dict[str, float]]:
     return name.strip(), opts
 
 
+def noise_seed_of(root: int, view: int, draw: int | None = None) -> int:
+    """The sensor-noise seed of a view's captures: the script's own (`draw` None, every setting
+    of the view the same draw), or draw `draw` of `--noise-seed`."""
+    from glowsim.rng import derive_seed
+
+    path = ("hand_picked", view) if draw is None else ("hand_picked", draw, view)
+    return derive_seed(root, *path)
+
+
 def white_balances(text: str) -> dict[str, dict[str, int]]:
     """`--grid-wb`'s list: each kelvin a manual white balance, `auto` the camera's auto white
     balance (exposure and the rest stay manual)."""
@@ -177,7 +186,6 @@ def main() -> None:
     from glowsim.perception.metrics import DetectionSet, match_detections
     from glowsim.io import write_json_atomic
     from glowsim.perception.weights import load_detector
-    from glowsim.rng import derive_seed
     from glowsim.scene.dataset import load_render, read_annotations
     from glowsim.scene.load import read_spec
     from glowsim.sensor.camera import Camera
@@ -235,8 +243,7 @@ def main() -> None:
         n_objects += int(np.sum(~gt.ignore))
         n_unoccluded += int(unocc.sum())
         names = list(params)
-        seed = (derive_seed(protocol.root_seed, "hand_picked", v) if args.noise_seed is None
-                else derive_seed(protocol.root_seed, "hand_picked", args.noise_seed, v))
+        seed = noise_seed_of(protocol.root_seed, v, args.noise_seed)
         dets = []
         values: dict[str, list[float]] = {o: [] for o in objectives}
         for k in range(0, len(names), CHUNK):

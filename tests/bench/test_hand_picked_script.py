@@ -70,3 +70,13 @@ def test_grid_white_balances_take_kelvins_and_auto(repo_script):
         mod.white_balances("2800,warm")
     with pytest.raises(SystemExit, match="at least one"):
         mod.white_balances(" , ")
+
+
+def test_noise_seeds_keep_the_scripts_own_draw_and_give_others(repo_script):
+    from glowsim.rng import derive_seed
+
+    mod = repo_script(SCRIPT)
+    assert mod.noise_seed_of(2024, 5) == derive_seed(2024, "hand_picked", 5)   # the published tables' draw
+    draws = {mod.noise_seed_of(2024, 5, k) for k in range(1, 6)}
+    assert len(draws) == 5 and mod.noise_seed_of(2024, 5) not in draws
+    assert mod.noise_seed_of(2024, 5, 1) != mod.noise_seed_of(2024, 6, 1)      # each view its own
