@@ -10,9 +10,33 @@ the blown-out region is the set of pixels with any channel ≥ 250; every other 
 distances `HALO_RINGS_PX` = (0, 8], (8, 16], (16, 32], (32, 64], (64, 128]. A real halo is
 bright next to the region's edge and falls off over a hundred pixels; without glare the rings hold
 only the scene. Images without a blown-out region (the lamp out of view) have no halo profile.
+
+The structure statistics (`structure_stats`, issue 27) say what the global ones cannot: whether
+the table and the objects away from the lamp carry visible structure, how noisy the flat regions
+are, how bright the far field is, and where the lamp sits in the frame. They are measured the same
+way on the real JPEG captures and on simulated frames, the latter after a JPEG round trip as the
+captures were taken (`jpeg_round_trip`: quality 95, 4:2:0, the quantisation tables and chroma
+subsampling of the real D435 files). Filters are scipy.ndimage's with its defaults (reflected
+borders, Gaussians truncated at 4 σ); distances from the blown-out region are Euclidean
+(`distance_transform_edt`) and count from any blown-out pixel, however few (no glint threshold):
+
+- `edges`: among pixels more than `NEAR_LAMP_PX` = 40 px from the blown-out region, the fraction
+  where the gradient magnitude of the σ = 3 px blurred luma (`blurred_gradient`) exceeds 1.5 code
+  values per pixel;
+- `noise`: 1.4826 × the median absolute deviation of Y − (Y blurred with σ = 2 px) over the flat
+  pixels more than 40 px from the blown-out region: 10 ≤ Y ≤ 80 and blurred gradient below 0.5;
+- `far_p50`, `far_p90`: the 50th and 90th luma percentiles (numpy's linear interpolation) of the
+  pixels more than `FAR_PX` = 80 px from the blown-out region;
+- `lamp_off`: the distance of the blown-out region's centroid from the frame's centre over half the
+  diagonal (as `centre_distance`).
+
+A frame without a blown-out pixel has every distance infinite, so every pixel counts as far from
+the lamp, and its `lamp_off` is NaN; a statistic whose pixel set is empty is NaN.
 """
 from __future__ import annotations
 
+import io
+from dataclasses import asdict, dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -27,6 +51,16 @@ HALO_MIN_PIXELS = 50      # a blown-out region smaller than this is a glint, not
 # `dark_by_radius` counts dark pixels; `frac_dark_outer` is the dark fraction beyond OUTER_RADIUS
 RADIUS_BINS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 0.9, 1.0)
 OUTER_RADIUS = 0.75
+# Structure statistics (`structure_stats`)
+NEAR_LAMP_PX = 40.0       # `edges`, `noise`: only pixels farther than this from the blown-out region
+FAR_PX = 80.0             # `far_p50` and `far_p90`: pixels farther than this
+EDGE_SIGMA_PX = 3.0       # the blur before the gradient of `edges` and of the flatness test
+EDGE_LEVEL = 1.5          # code values per pixel: a gradient above this is an edge
+NOISE_SIGMA_PX = 2.0      # `noise` is measured on Y minus its blur with this σ
+FLAT_GRADIENT = 0.5       # code values per pixel: a blurred gradient below this is flat
+NOISE_LUMA = (10.0, 80.0)  # `noise` counts pixels with luma in this closed range
+MAD_TO_SIGMA = 1.4826     # the median absolute deviation of a Gaussian times this is its σ
+JPEG_QUALITY = 95         # the real captures' JPEG quality (their quantisation tables are PIL's 95)
 
 
 def luma(img: np.ndarray) -> np.ndarray:
@@ -47,7 +81,7 @@ def image_stats(img: np.ndarray) -> dict[str, float]:
     c = x[mid].mean(0) if mid.any() else np.ones(3)
     dark = y < DARK_LEVEL
     return {"mean_y": float(y.mean()), "median_y": float(np.median(y)),
-            "frac_clipped": float((x.max(-1) >= CLIP_LEVEL).mean()),
+            "frac_clipped": float(blown_out(x).mean()),
             "frac_dark": float(dark.mean()), "std_y": float(y.std()),
             "frac_dark_outer": _ring_fractions(dark, (OUTER_RADIUS, 1.0))[0],
             "red_green": float(c[0] / max(c[1], 1e-6)), "blue_green": float(c[2] / max(c[1], 1e-6)),
@@ -59,7 +93,15 @@ def centre_distance(shape: tuple[int, int]) -> np.ndarray:
     corners' outer edge is 1)."""
     h, w = shape
     yy, xx = np.mgrid[0:h, 0:w]
-    return np.hypot(yy - (h - 1) / 2, xx - (w - 1) / 2) / np.hypot(h / 2, w / 2)
+    return _from_centre(shape, yy, xx)
+
+
+def _from_centre(shape: tuple[int, int], row: np.ndarray | float, col: np.ndarray | float
+                 ) -> np.ndarray | float:
+    """Distance of the point (row, col), in pixel-centre coordinates, from the centre of a frame of
+    `shape` (H, W), over half the diagonal (`centre_distance`)."""
+    h, w = shape
+    return np.hypot(row - (h - 1) / 2, col - (w - 1) / 2) / np.hypot(h / 2, w / 2)
 
 
 def dark_by_radius(img: np.ndarray, bins: Sequence[float] = RADIUS_BINS) -> list[float]:
@@ -120,15 +162,132 @@ def band_passed(y: np.ndarray, fine_px: float = 2.0, coarse_px: float = 8.0) -> 
     return gaussian_filter(y, fine_px) - gaussian_filter(y, coarse_px)
 
 
-def distance_from_blown(x: np.ndarray) -> np.ndarray | None:
+def blown_out(x: np.ndarray) -> np.ndarray:
+    """(H, W) bool mask of the blown-out pixels of an (H, W, 3) image: any channel ≥ 250."""
+    return np.asarray(x).max(-1) >= CLIP_LEVEL
+
+
+def distance_from_blown(x: np.ndarray, min_pixels: int = HALO_MIN_PIXELS) -> np.ndarray | None:
     """(H, W) distance in pixels of each pixel from the blown-out region (any channel ≥ 250) of
-    image x; None when that region has fewer than `HALO_MIN_PIXELS` pixels (a glint)."""
+    image x; None when that region has fewer than `min_pixels` pixels (by default
+    `HALO_MIN_PIXELS`: a glint is no source)."""
     from scipy.ndimage import distance_transform_edt
 
-    blown = x.max(-1) >= CLIP_LEVEL
-    if int(blown.sum()) < HALO_MIN_PIXELS:
+    blown = blown_out(x)
+    if int(blown.sum()) < max(min_pixels, 1):
         return None
     return distance_transform_edt(~blown)
+
+
+# ------------------------------------------------------------------------ structure statistics
+@dataclass(frozen=True)
+class StructureStats:
+    """The structure statistics of one frame (module docstring): `edges` a fraction of pixels,
+    `noise` in code values, `far_p50` and `far_p90` luma in code values, `lamp_off` a fraction of
+    half the diagonal. NaN where the statistic's pixel set is empty (`lamp_off`: no blown-out
+    pixel)."""
+
+    edges: float
+    noise: float
+    far_p50: float
+    far_p90: float
+    lamp_off: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def structure_stats(img: np.ndarray) -> StructureStats:
+    """The five structure statistics of a uint8 (H, W, 3) image (module docstring). Measure a
+    simulated frame after `jpeg_round_trip`, as the real captures were stored."""
+    x = np.asarray(img)
+    y = luma(x)
+    blown = blown_out(x)
+    dist = distance_from_blown(x, min_pixels=1)
+    if dist is None:                               # no lamp in view: every pixel is far from it
+        dist = np.full(y.shape, np.inf)
+    grad = blurred_gradient(y)
+    p50, p90 = far_percentiles(y, dist)
+    return StructureStats(edges=edge_fraction(grad, dist), noise=flat_noise(y, grad, dist),
+                          far_p50=p50, far_p90=p90, lamp_off=lamp_offset(blown))
+
+
+def blurred_gradient(y: np.ndarray, sigma_px: float = EDGE_SIGMA_PX) -> np.ndarray:
+    """(H, W) gradient magnitude, code values per pixel, of luma y (H, W) blurred with a Gaussian of
+    `sigma_px`: the Sobel derivative along each axis divided by 8 (its weights' sum), so a ramp of
+    slope s reads s."""
+    from scipy.ndimage import gaussian_filter, sobel
+
+    g = gaussian_filter(np.asarray(y, np.float64), sigma_px)
+    return np.hypot(sobel(g, axis=0) / 8.0, sobel(g, axis=1) / 8.0)
+
+
+def edge_fraction(grad: np.ndarray, dist: np.ndarray) -> float:
+    """`edges`: the fraction of the pixels farther than `NEAR_LAMP_PX` from the blown-out region
+    (`dist`, (H, W) px) whose blurred gradient `grad` ((H, W), `blurred_gradient`) exceeds
+    `EDGE_LEVEL`; NaN when no pixel is that far."""
+    away = dist > NEAR_LAMP_PX
+    return float((grad[away] > EDGE_LEVEL).mean()) if away.any() else float("nan")
+
+
+def flat_noise(y: np.ndarray, grad: np.ndarray, dist: np.ndarray) -> float:
+    """`noise`, code values: `MAD_TO_SIGMA` × the median absolute deviation of y minus its
+    `NOISE_SIGMA_PX` blur, over the flat pixels (`grad` < `FLAT_GRADIENT`) with luma in
+    `NOISE_LUMA` farther than `NEAR_LAMP_PX` from the blown-out region. y, grad, dist: (H, W) luma,
+    `blurred_gradient` and distance in px. NaN when no pixel qualifies."""
+    from scipy.ndimage import gaussian_filter
+
+    lo, hi = NOISE_LUMA
+    flat = (dist > NEAR_LAMP_PX) & (y >= lo) & (y <= hi) & (grad < FLAT_GRADIENT)
+    if not flat.any():
+        return float("nan")
+    r = (y - gaussian_filter(y, NOISE_SIGMA_PX))[flat]
+    return float(MAD_TO_SIGMA * np.median(np.abs(r - np.median(r))))
+
+
+def far_percentiles(y: np.ndarray, dist: np.ndarray) -> tuple[float, float]:
+    """(`far_p50`, `far_p90`): the 50th and 90th percentiles of luma y (H, W) over the pixels
+    farther than `FAR_PX` from the blown-out region (`dist`, (H, W) px); NaN when there are none."""
+    far = y[dist > FAR_PX]
+    if far.size == 0:
+        return float("nan"), float("nan")
+    p50, p90 = np.percentile(far, [50, 90])
+    return float(p50), float(p90)
+
+
+def lamp_offset(blown: np.ndarray) -> float:
+    """`lamp_off`: the distance of the centroid of the blown-out pixels (`blown`, (H, W) bool)
+    from the frame's centre over half the diagonal (0 centred, about 1 in a corner); NaN without a
+    blown-out pixel."""
+    rows, cols = np.nonzero(blown)
+    if rows.size == 0:
+        return float("nan")
+    return float(_from_centre(blown.shape, rows.mean(), cols.mean()))
+
+
+def summarise_structure(images: Iterable[np.ndarray]) -> dict[str, float]:
+    """The median over images of each structure statistic (NaNs left out; NaN if all are), with
+    the number of images."""
+    per = [structure_stats(im).as_dict() for im in images]
+    if not per:
+        return {"images": 0}
+    out: dict = {}
+    for k in per[0]:
+        v = np.array([p[k] for p in per], np.float64)
+        out[k] = float(np.median(v[~np.isnan(v)])) if (~np.isnan(v)).any() else float("nan")
+    out["images"] = len(per)
+    return out
+
+
+def jpeg_round_trip(img: np.ndarray, quality: int = JPEG_QUALITY) -> np.ndarray:
+    """A uint8 (H, W, 3) image encoded as JPEG (PIL, `quality`, 4:2:0 chroma subsampling as in the
+    real captures) and decoded again: a simulated frame as the camera's files store it."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.asarray(img, np.uint8)).save(buf, "JPEG", quality=quality, subsampling=2)
+    buf.seek(0)
+    return np.asarray(Image.open(buf).convert("RGB"))
 
 
 def summarise(per_image: Iterable[dict[str, float]]) -> dict[str, float]:
@@ -153,4 +312,6 @@ def summarise_halo(images: Iterable[np.ndarray]) -> dict:
 
 __all__ = ["CLIP_LEVEL", "DARK_LEVEL", "HALO_RINGS_PX", "OUTER_RADIUS", "RADIUS_BINS", "luma",
            "image_stats", "detail", "halo_profile", "centre_distance", "dark_by_radius", "summarise",
-           "summarise_halo"]
+           "summarise_halo", "blown_out", "StructureStats", "structure_stats", "blurred_gradient",
+           "edge_fraction", "flat_noise", "far_percentiles", "lamp_offset", "summarise_structure",
+           "jpeg_round_trip", "JPEG_QUALITY"]
