@@ -329,14 +329,30 @@ def report_cmd(folder: Path, view: int | None, fig4: Path | None) -> None:
 @click.option("--out", "out", type=click.Path(path_type=Path), default=None,
               help="keep the run in this folder (default: a temporary one, removed afterwards)")
 @click.option("--jobs", type=int, default=1, show_default=True, help="worker processes")
+@click.option("--mode", "mode", type=click.Choice(["auto", "exact", "cross-platform"]),
+              default="auto", show_default=True,
+              help="exact: every hash identical; cross-platform: counts and options exact, "
+                   "frames, renders and objectives within bounds; auto: exact only on the "
+                   "golden's platform")
+@click.option("--from-run", "from_run", type=click.Path(path_type=Path), default=None,
+              help="write --golden from this finished bench folder instead of running")
 @click.option("--no-progress", is_flag=True, help="no progress bar")
 def verify_cmd(protocol: str, golden: Path | None, update: bool, out: Path | None, jobs: int,
-               no_progress: bool) -> None:
-    """Run a protocol and compare counts, chosen options and final-image hashes with a golden
-    result; exit 1 and name every difference when they differ."""
-    from glowsim.bench.verify import verify_command
+               mode: str, from_run: Path | None, no_progress: bool) -> None:
+    """Run a protocol and compare it with a golden result (exactly on the golden's platform,
+    within documented bounds elsewhere); exit 1 and name every difference.
 
-    status = verify_command(protocol, golden, update, out, jobs=jobs, progress=not no_progress)
+    Example: glowsim verify --protocol ci; glowsim verify --from-run out/bench --golden g.json
+    """
+    from glowsim.bench.verify import golden_from_run, verify_command
+
+    if from_run is not None:
+        if golden is None:
+            raise UserError("--from-run needs --golden FILE", "e.g. --golden out/golden.json")
+        print(golden_from_run(from_run, golden))
+        return
+    status = verify_command(protocol, golden, update, out, jobs=jobs, progress=not no_progress,
+                            mode=mode)
     if status:
         sys.exit(status)
 

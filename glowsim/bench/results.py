@@ -43,6 +43,7 @@ def ground_truth_of(annotations: Sequence[dict], categories: Sequence[str]) -> G
 def assemble_results(config, identity: dict[str, Any], render_dir: Path,
                      views: Sequence[int]) -> dict[str, Any]:
     """Read the items of ``config.strategies`` × ``views``, score them, write results.json."""
+    from glowsim.bench.platform import current_platform
     from glowsim.bench.run_folder import git_commit, item_path
     from glowsim.scene.dataset import read_annotations
     from glowsim.strategies.registry import STRATEGIES
@@ -79,11 +80,34 @@ def assemble_results(config, identity: dict[str, Any], render_dir: Path,
                                            view_records, categories, protocol)
                        for s in config.strategies},
     }
+    results["platform"] = current_platform()
+    results["renders"] = render_summary(render_dir, views)
     results["timing"] = {"wall_s_items": round(sum(r["wall_s"] for r in
                                                    results["strategies"].values()), 3),
                          "machine": machine_description(), "jobs": int(config.jobs)}
     write_json_atomic(Path(config.out) / RESULTS_FILE, results)
     return results
+
+
+def render_summary(render_dir: Path, views: Sequence[int]) -> dict[str, dict[str, Any]]:
+    """Per view: the SHA-256 of the HDR's float32 pixels and its mean radiance per channel
+    (what ``glowsim verify`` compares, exactly or within a bound)."""
+    import hashlib
+
+    import numpy as np
+
+    from glowsim.imageio import read_exr
+
+    out: dict[str, dict[str, Any]] = {}
+    for v in views:
+        path = Path(render_dir) / f"view_{int(v):03d}" / "hdr.exr"
+        if not path.exists():
+            continue
+        hdr = np.ascontiguousarray(read_exr(path), dtype=np.float32)
+        out[str(int(v))] = {"sha256": hashlib.sha256(hdr.tobytes()).hexdigest(),
+                            "mean_rgb": [float(m) for m in
+                                         hdr.reshape(-1, hdr.shape[-1]).mean(axis=0, dtype=np.float64)]}
+    return out
 
 
 def _poses(render_dir: Path) -> dict[int, Any]:
