@@ -7,9 +7,10 @@ import ast
 from glowsim.paths import REPO_ROOT
 
 #: docs/architecture.md's table, top to bottom: a module may import only those before it.
-ORDER = ("protocol", "run_folder", "camera_time", "scoring", "results", "suite", "figures",
+ORDER = ("platform", "protocol", "run_folder", "camera_time", "scoring", "results", "suite",
+         "figures",
          "report", "config", "renders", "context", "lockstep", "worker", "executor",
-         "ray_executor", "runner", "verify")
+         "ray_executor", "runner", "tolerance", "verify")
 BENCH = REPO_ROOT / "glowsim" / "bench"
 
 
