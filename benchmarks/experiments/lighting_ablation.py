@@ -44,14 +44,12 @@ def main() -> None:
     from glowsim.perception.weights import load_detector
     from glowsim.scene.dataset import load_render, read_annotations
     from glowsim.scene.render import render_scene
-    from glowsim.scene.views import sample_views
+    from glowsim.bench.renders import protocol_poses
     from glowsim.sensor.camera import Camera
     from glowsim.sensor.params import CameraParams
 
     protocol = load_protocol("paper")
-    v = protocol.views
-    poses = sample_views(v.count, v.seed, radius=tuple(v.radius_m),
-                         elevation_deg=tuple(v.elevation_deg))[:args.views]
+    poses = protocol_poses(protocol)[:args.views]
     cam, det = Camera(protocol.sensor.preset), load_detector(args.detector)
     auto = CameraParams.default().replace(auto_exposure=True, auto_white_balance=True)
     conf, iou = protocol.scoring.confidence, protocol.scoring.iou

@@ -49,7 +49,7 @@ def main() -> None:
     view = cam.prepare(backlit_hdr(640, 480))
     p = dataclasses.replace(CameraParams.default(), backlight_compensation=1)
     coef = pipeline.coefficients(_option_tensors([p], view.phi), cfg, None)
-    z = cam._noise(view.phi, [1])
+    z = cam._noise(view.phi, [1], view.height)
     m = pipeline.OUTPUT_MARGIN
 
     def front(phi, z):

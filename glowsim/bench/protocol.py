@@ -15,6 +15,8 @@ Schema (every key is required unless marked optional)::
     [views]
     count = 83
     seed = 7                       # optional; default derive_seed(root_seed, "views")
+    target_jitter_m = 0.03         # optional, default 0.03: half-width of the square (m) around
+                                   # the table centre that each view's look-at target is drawn from
     radius_m = [0.35, 0.6]         # camera distance to the look-at target
     elevation_deg = [40.0, 85.0]   # above the table plane; below 90 (glowsim.scene.views)
     azimuth_deg = [0.0, 360.0]
@@ -87,6 +89,8 @@ class ViewsSpec:
     radius_m: tuple[float, float]
     elevation_deg: tuple[float, float]
     azimuth_deg: tuple[float, float]
+    #: half-width (m) of the square around the table centre the look-at target is drawn from
+    target_jitter_m: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -277,7 +281,7 @@ class Protocol:
             "scenes": list(self.scenes),
             "views": {"count": v.count, "seed": v.seed, "radius_m": list(v.radius_m),
                       "elevation_deg": list(v.elevation_deg),
-                      "azimuth_deg": list(v.azimuth_deg)},
+                      "azimuth_deg": list(v.azimuth_deg), "target_jitter_m": v.target_jitter_m},
             "render": {"resolution": list(r.resolution), "spp": r.spp,
                        "max_depth": r.max_depth},
             "search_space": self.search_space.to_dict(),
@@ -365,7 +369,7 @@ class _Where:
 _TOP = {"name", "description", "root_seed", "scenes", "views", "render", "search_space",
         "optimizer", "scoring", "sensor", "runner", "schema"}
 _TABLES = {
-    "views": ({"count", "radius_m", "elevation_deg", "azimuth_deg"}, {"seed"}),
+    "views": ({"count", "radius_m", "elevation_deg", "azimuth_deg"}, {"seed", "target_jitter_m"}),
     "render": ({"resolution", "spp", "max_depth"}, set()),
     "search_space": (set(), {"name", "names", "lo", "hi"}),
     "scoring": ({"iou", "confidence"}, set()),
@@ -379,6 +383,7 @@ _EXAMPLES = {
     "views.radius_m": "radius_m = [0.35, 0.6]",
     "views.elevation_deg": "elevation_deg = [40.0, 85.0]",
     "views.azimuth_deg": "azimuth_deg = [0.0, 360.0]",
+    "views.target_jitter_m": "target_jitter_m = 0.03",
     "render.resolution": "resolution = [640, 480]", "render.spp": "spp = 64",
     "render.max_depth": "max_depth = 8", "search_space.name": 'name = "paper7"',
     "optimizer.name": 'name = "ga"',
@@ -512,6 +517,8 @@ def _parse(data: dict[str, Any], where: _Where, default_name: str) -> Protocol:
         radius_m=_band(where, "views", "radius_m", t["radius_m"], 0.0, 1e3, lo_open=True),
         elevation_deg=_band(where, "views", "elevation_deg", t["elevation_deg"], -90.0, 90.0),
         azimuth_deg=_band(where, "views", "azimuth_deg", t["azimuth_deg"], -360.0, 360.0),
+        target_jitter_m=(_float(where, "views", "target_jitter_m", t["target_jitter_m"], 0.0, 1.0)
+                         if "target_jitter_m" in t else 0.03),
     )
 
     t = _table(where, data, "render")

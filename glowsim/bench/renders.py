@@ -42,6 +42,15 @@ def check_protocol_views(protocol: Protocol) -> None:
                         ) from None
 
 
+def protocol_poses(protocol: Protocol) -> list:
+    """The protocol's view poses (glowsim.scene.views.sample_views with its [views] table)."""
+    from glowsim.scene.views import sample_views
+
+    v = protocol.views
+    return sample_views(v.count, v.seed, radius=tuple(v.radius_m),
+                        elevation_deg=tuple(v.elevation_deg), target_jitter=v.target_jitter_m)
+
+
 def renders_key(protocol: Protocol, scene_hash: str) -> str:
     """The key of the protocol's render folder of the scene with content hash ``scene_hash``."""
     d = protocol.to_dict()
@@ -65,12 +74,9 @@ def ensure_renders(protocol: Protocol, scene: Path, scene_hash: str, progress: b
             (out / MANIFEST).unlink(missing_ok=True)
     from glowsim.scene.load import load_scene
     from glowsim.scene.render import render_scene
-    from glowsim.scene.views import sample_views
-
     load_scene(scene)    # the checks of `glowsim scene check`: one-line errors before rendering
-    v, r = protocol.views, protocol.render
-    poses = sample_views(v.count, v.seed, radius=tuple(v.radius_m),
-                         elevation_deg=tuple(v.elevation_deg))
+    r = protocol.render
+    poses = protocol_poses(protocol)
     render_scene(scene, out, views=poses, seed=protocol.seed("render"), spp=r.spp,
                  resolution=tuple(r.resolution), max_depth=r.max_depth, progress=progress,
                  render_map=render_map)

@@ -10,6 +10,7 @@ returns float images in [0, 1] whose forward values equal `capture(...).images /
 """
 from __future__ import annotations
 
+import math
 import numbers
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -27,7 +28,7 @@ from glowsim.sensor.errors import SensorInputError
 from glowsim.sensor.ops import ste_floor
 from glowsim.sensor.optics import optics_forward
 from glowsim.sensor.params import OPTION_NAMES, OPTIONS, CameraParams, option
-from glowsim.sensor.pixel import electron_rate, mosaic
+from glowsim.sensor.pixel import electron_rate, mosaic, pixels_per_sample
 from glowsim.sensor.presets import SensorConfig, preset
 
 
@@ -124,7 +125,7 @@ class Camera:
         def one(i: int) -> None:
             # One image per pass: its bytes never depend on the batch it came in.
             with torch.inference_mode():
-                z = self._noise(view.phi, seeds[i:i + 1])
+                z = self._noise(view.phi, seeds[i:i + 1], view.height)
                 images[i:i + 1] = pipeline.run(view.phi, coef[i:i + 1], z, self.config, ip=True)
 
         _map_images(one, b, self.device, self.workers)
@@ -151,7 +152,7 @@ class Camera:
         seeds = _seeds(seed, params.shape[0])
         base = CameraParams.default() if base is None else base
         opts = _option_tensors_diff(params.to(view.phi.dtype), names, base)
-        z = self._noise(view.phi, seeds)
+        z = self._noise(view.phi, seeds, view.height)
         u = pipeline.run(view.phi, pipeline.coefficients(opts, self.config), z, self.config)
         return (ste_floor(u) if quantize else u - 0.5).clamp(0.0, 255.0) / 255.0
 
@@ -172,7 +173,7 @@ class Camera:
             with torch.inference_mode():
                 coef = pipeline.coefficients(_option_tensors([p], view.preview), cfg,
                                              _gain_tensor([gains], view.preview))
-                z = self._noise(view.preview, [s])
+                z = self._noise(view.preview, [s], view.height)
                 code, raw = pipeline.run(view.preview, coef, z, cfg, ip=True, with_raw=True)
             return code[0].floor(), raw[0, :, m:-m, m:-m]
 
@@ -180,15 +181,18 @@ class Camera:
                                       frames)
 
     # ------------------------------------------------------------------------------ internals
-    def _noise(self, phi: torch.Tensor, seeds: Sequence[int]) -> torch.Tensor | None:
-        """Standard normal draws (B, C, H, W), one torch.Generator per frame seeded with its seed."""
+    def _noise(self, phi: torch.Tensor, seeds: Sequence[int], height: int) -> torch.Tensor | None:
+        """Normal draws (B, C, H, W), one torch.Generator per frame seeded with its seed, with
+        the standard deviation of the mean of the sensor pixels an output pixel of a frame
+        ``height`` rows tall averages (``pixel.pixels_per_sample``)."""
         if not self.config.pixel.noisy:
             return None
         z = torch.empty((len(seeds),) + tuple(phi.shape), dtype=phi.dtype, device=phi.device)
         for i, s in enumerate(seeds):
             g = torch_generator(int(s), phi.device)
             z[i].normal_(generator=g)
-        return z
+        n = pixels_per_sample(height, self.config.pixel)
+        return z if n == 1.0 else z.mul_(1.0 / math.sqrt(n))
 
 
 # ----------------------------------------------------------------------------------- helpers

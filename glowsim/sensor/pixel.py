@@ -42,6 +42,12 @@ class PixelConfig:
     dsnu_e_s: float = 3.0                # σ of the per-pixel dark current, e⁻/s (assumed)
     prnu: float = 0.007                  # σ of the per-pixel gain (ISETCam IMX363: 0.7 %)
     cfa: str | None = "rggb"             # colour filter mosaic ("rggb"), or None: three values a pixel
+    # Rows of the sensor the output frame is scaled from: the D435's OV2740 has 1080 (1920×1080;
+    # Intel's D400 datasheet), and its 4:3 streams are a 1440×1080 crop scaled down (the
+    # 4:3 FOV, 2·atan(0.75·tan(69.4°/2)) = 55°, is the renders' `fov_x_deg`). An output pixel
+    # averages (sensor_rows / H)² sensor pixels, 5.06 at 640×480, and with them their shot and
+    # read noise: σ / 2.25. None: one sensor pixel per output pixel.
+    sensor_rows: int | None = 1080
     fpn_seed: int = 435                  # the sensor instance: its fixed-pattern noise
     shot_noise: bool = True
     read_noise: bool = True
@@ -62,6 +68,13 @@ class PixelConfig:
     @property
     def noisy(self) -> bool:
         return self.shot_noise or self.read_noise
+
+
+def pixels_per_sample(height: int, cfg: PixelConfig) -> float:
+    """Sensor pixels averaged into one output pixel of a frame ``height`` rows tall (≥ 1)."""
+    if not cfg.sensor_rows:
+        return 1.0
+    return max(1.0, (cfg.sensor_rows / float(height)) ** 2)
 
 
 def analog_gain(gain_code: torch.Tensor | float, cfg: PixelConfig) -> torch.Tensor | float:

@@ -103,12 +103,26 @@ def _delete(table, key):
     (_set("runner", "lockstep", 2.5), r"\[runner\] lockstep: expected an integer"),
     (_set("runner", "jobs", 2), r"\[runner\] jobs: unknown key"),
     (_set(None, "runner", 16), r"runner: expected a table \[runner\]"),
+    (_set("views", "target_jitter_m", -0.1), r"\[views\] target_jitter_m: must be in \[0.0, 1.0\]"),
+    (_set("views", "target_jitter_m", "far"), r"target_jitter_m: expected a number"),
 ])
 def test_bad_values_are_one_line_errors(tmp_path, edit, expected):
     text = _error(_write(tmp_path, edit))
     import re
 
     assert re.search(expected, text), text
+
+
+def test_target_jitter_defaults_and_moves_the_views(tmp_path):
+    from glowsim.bench.renders import protocol_poses
+
+    p = load_protocol(_write(tmp_path, lambda d: d["views"].pop("target_jitter_m", None)))
+    assert p.views.target_jitter_m == 0.03
+    wide = load_protocol(_write(tmp_path, _set("views", "target_jitter_m", 0.2)))
+    assert Protocol.from_dict(wide.to_dict()).views.target_jitter_m == 0.2
+    near = [max(abs(c) for c in v.target[:2]) for v in protocol_poses(p)]
+    far = [max(abs(c) for c in v.target[:2]) for v in protocol_poses(wide)]
+    assert max(near) <= 0.03 < max(far) <= 0.2
 
 
 def test_runner_lockstep_is_shipped_and_defaults_to_one(tmp_path):

@@ -1,10 +1,13 @@
 """Each camera option visibly does its job, alone (every other option at its default)."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
 
+from glowsim.sensor.camera import Camera
 from glowsim.sensor.params import CameraParams
 from glowsim.sensor.synthetic import flat_field
 
@@ -41,9 +44,12 @@ def test_exposure(ideal, grey):
 
 
 def test_gain_brightens_and_amplifies_noise(d435, sat_radiance):
-    hdr = flat_field(32, 32, 0.02 * sat_radiance(d435))
+    # one sensor pixel per output pixel: a 32-row frame would otherwise average 1139 of them
+    cam = Camera(dataclasses.replace(d435.config, pixel=dataclasses.replace(
+        d435.config.pixel, sensor_rows=None)))
+    hdr = flat_field(32, 32, 0.02 * sat_radiance(cam))
     lo, hi = D.replace(gain=0, sharpness=0), D.replace(gain=128, sharpness=0)
-    a = grab(d435, hdr, [lo, lo, hi, hi], seed=[1, 2, 1, 2])
+    a = grab(cam, hdr, [lo, lo, hi, hi], seed=[1, 2, 1, 2])
     assert luma(a[2]).mean() > luma(a[0]).mean() + 20
     noise = lambda x, y: np.std(luma(x) - luma(y))
     assert noise(a[2], a[3]) > 1.5 * noise(a[0], a[1])

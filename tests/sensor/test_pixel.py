@@ -93,3 +93,29 @@ def test_more_exposure_or_gain_never_darkens(preset, sat_radiance):
     assert med[0] <= 2                       # black at the bottom (exposure 1: black level + noise)
     assert top[-1] == 255                    # saturation at the top (the ADC's white; a clipped
     assert by_gain[-1] > by_gain[0] * 1.5    # grey turns pink through the white balance, as on a D435)
+
+
+def test_output_pixels_average_the_sensor_pixels_they_are_scaled_from(sat_radiance):
+    """A 640×480 frame of the 1080-row sensor averages 2.25² = 5.06 sensor pixels: its shot and
+    read noise is 1/2.25 of one pixel's (measured on flat frames, same draws)."""
+    import dataclasses
+
+    from glowsim.sensor.camera import Camera
+    from glowsim.sensor.params import CameraParams
+    from glowsim.sensor.pixel import pixels_per_sample
+    from glowsim.sensor.synthetic import flat_field
+
+    cfg = PixelConfig()
+    assert pixels_per_sample(480, cfg) == pytest.approx(5.0625)
+    assert pixels_per_sample(1080, cfg) == 1.0 and pixels_per_sample(2160, cfg) == 1.0
+    assert pixels_per_sample(48, dataclasses.replace(cfg, sensor_rows=None)) == 1.0
+    base = Camera("d435").config
+    cams = [Camera(dataclasses.replace(base, pixel=dataclasses.replace(
+        base.pixel, sensor_rows=rows, fixed_pattern=False))) for rows in (None, 1080)]
+    p = CameraParams.default().replace(sharpness=0)
+    hdr = flat_field(480, 64, 0.03 * sat_radiance(cams[0]))
+    sd = []
+    for cam in cams:
+        raw = cam.capture(hdr, [p, p], [1, 2]).images.numpy().astype(float)
+        sd.append(np.std(raw[0, 1] - raw[1, 1]))
+    assert sd[1] == pytest.approx(sd[0] / 2.25, rel=0.2)
