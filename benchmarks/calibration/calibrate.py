@@ -48,7 +48,9 @@ from glowsim.sensor.camera import Camera  # noqa: E402
 from glowsim.sensor.optics import apply_psf, relative_illumination  # noqa: E402
 from glowsim.sensor.params import CameraParams  # noqa: E402
 from glowsim.sensor.presets import preset  # noqa: E402
-from glowsim.sensor.stats import HALO_RINGS_PX, image_stats, summarise, summarise_halo  # noqa: E402
+from glowsim.sensor.stats import (HALO_RINGS_PX, image_stats, jpeg_round_trip,  # noqa: E402
+                                  structure_stats, summarise, summarise_halo,
+                                  summarise_structure)
 
 SCENE = REPO / "scenes" / "tabletop_backlit.xml"
 REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit" / "default_options"
@@ -66,6 +68,11 @@ VIGNETTING_BOUNDS = (0.0, 4.0)
 # `detail` (visible structure, glowsim.sensor.stats.detail) enters the loss only with
 # --fit-detail W: without it, the veil and the room's light trade against each other at the same
 # loss (the fit is degenerate in the ambient, docs/sensor-model.md)
+# The structure statistics (glowsim.sensor.stats.structure_stats: detail away from the lamp, flat-
+# region noise, far-field luma percentiles) enter the loss with --fit-structure W, each with
+# weight W on its squared log-error: they say where the light falls, which the global statistics
+# cannot (a veil and a lit table give the same mean). `lamp_off` is geometry (the views), reported.
+STRUCTURE = ("edges", "noise", "far_p50", "far_p90")
 BETAS = (1.75, 2.0, 2.25, 2.5)                             # glare tail exponents tried
 CORES = (3.0,)                                             # glare core radii tried (px at 640)
 ETA_MAX = 0.5   # glare fraction bound: beyond it the "image" is mostly halo (the fit drifts there)
@@ -156,19 +163,26 @@ def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list
     return out
 
 
-def measure(imgs: list[np.ndarray]) -> dict:
-    """The statistics of a set of captures (real or simulated), the halo profile included."""
+def measure(imgs: list[np.ndarray], jpeg: bool = False) -> dict:
+    """The statistics of a set of captures (real or simulated), the halo profile and the structure
+    statistics included; ``jpeg``: encode each as the real captures were (JPEG quality 95, 4:2:0)
+    before measuring the structure (simulated frames)."""
     out = summarise([image_stats(im) for im in imgs])
     out["halo"] = halo_of(imgs)
+    out.update(summarise_structure(jpeg_round_trip(im) if jpeg else im for im in imgs))
     return out
 
 
 def stats_of(views: list[View], c: dict[str, float], auto: bool = False) -> dict:
-    return measure(simulate(views, c, auto))
+    return measure(simulate(views, c, auto), jpeg=True)
 
 
-def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0, outer_dark: bool = False) -> float:
+def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0, outer_dark: bool = False,
+            structure_weight: float = 0.0) -> float:
     err = sum(w * math.log(max(sim[n], 1e-4) / ref[n]) ** 2 for n, w in WEIGHTS.items())
+    if structure_weight:
+        err += structure_weight * sum(math.log(max(sim[n], 1e-4) / ref[n]) ** 2
+                                      for n in STRUCTURE if np.isfinite(sim[n]))
     if outer_dark:
         err += OUTER_DARK_WEIGHT * math.log(max(sim["frac_dark_outer"], 1e-4)
                                             / ref["frac_dark_outer"]) ** 2
@@ -181,8 +195,8 @@ def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0, outer_dark: bool =
 
 def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, fit_gamma: bool,
         start: dict[str, float], max_evals: int, fit_ambient: bool = False,
-        detail_weight: float = 0.0, fit_vignetting: bool = False
-        ) -> tuple[dict[str, float], dict[str, float], float]:
+        detail_weight: float = 0.0, fit_vignetting: bool = False,
+        structure_weight: float = 0.0) -> tuple[dict[str, float], dict[str, float], float]:
     """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale][, n]); returns
     constants, statistics, loss."""
     from scipy.optimize import minimize
@@ -203,8 +217,9 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
     def loss(z):
         c = unpack(z)
         s = stats_of(views, c)
-        err = loss_of(s, ref, detail_weight, fit_vignetting)
-        print(f"  K={c['radiometric_constant']:9.0f} eta={c['glare_fraction']:.3f} "
+        err = loss_of(s, ref, detail_weight, fit_vignetting, structure_weight)
+        print(f"  edges {s['edges']:.3f} noise {s['noise']:.2f} far {s['far_p50']:.0f}/"
+              f"{s['far_p90']:.0f}  K={c['radiometric_constant']:9.0f} eta={c['glare_fraction']:.3f} "
               f"n={c['vignetting_exponent']:.2f} dark outer {s['frac_dark_outer']:.3f} "
               f"gref={c['gamma_reference']:.2f} L={c['lamp_radiance']:7.2f} amb={c['ambient_scale']:.2f} "
               f"mean Y {s['mean_y']:5.1f} detail {s['detail']:.2f} "
@@ -306,12 +321,22 @@ def lamp_scale(value: str) -> float:
 GREY_LAMP = 100.0
 
 
-def paper_band() -> dict[str, tuple[float, float]]:
-    """The `paper` protocol's view band: the calibration views are drawn as the benchmark's are."""
+def paper_poses(count: int, seed: int) -> list:
+    """``count`` views drawn as the `paper` protocol draws its own (band, look-at target), from
+    ``seed``: the calibration views are the benchmark's kind of view."""
+    from glowsim.bench.protocol import load_protocol
+    from glowsim.bench.renders import protocol_poses
+
+    proto = load_protocol("paper")
+    views = dataclasses.replace(proto.views, count=count, seed=seed)
+    return protocol_poses(dataclasses.replace(proto, views=views))
+
+
+def paper_denoise() -> bool:
+    """Whether the `paper` protocol's renders are denoised (its [render] denoise)."""
     from glowsim.bench.protocol import load_protocol
 
-    views = load_protocol("paper").views
-    return {"radius": tuple(views.radius_m), "elevation_deg": tuple(views.elevation_deg)}
+    return bool(getattr(load_protocol("paper").render, "denoise", False))
 
 
 def render_pair(work: Path, views: int, spp: int, seed: int, scene_lamp: bool = False,
@@ -321,33 +346,57 @@ def render_pair(work: Path, views: int, spp: int, seed: int, scene_lamp: bool = 
     own calibrated lamp (to check the calibration on the scene as it ships, `--no-fit`)."""
     from glowsim.scene.render import render_scene
 
-    band = paper_band()
+    poses, dn = paper_poses(views, seed), paper_denoise()
     params = {} if scene_lamp else {"lamp_radiance": GREY_LAMP}
-    lit = render_scene(scene, work / ("lit_scene" if scene_lamp else "lit"), views=views, seed=seed,
-                       spp=spp, params=params, **band)
-    dark = render_scene(scene, work / "ambient", views=views, seed=seed, spp=spp,
-                        params={"lamp_radiance": 0}, **band)
+    lit = render_scene(scene, work / ("lit_scene" if scene_lamp else "lit"), views=poses, seed=seed,
+                       spp=spp, params=params, denoise=dn)
+    dark = render_scene(scene, work / "ambient", views=poses, seed=seed, spp=spp,
+                        params={"lamp_radiance": 0}, denoise=dn)
     return lit, dark
 
 
 # -------------------------------------------------------------------------------------- outputs
+def far_crop(img: np.ndarray, w: int = 320, h: int = 240) -> np.ndarray:
+    """A full-resolution w×h crop of the frame's corner farthest from the lamp (the blown-out
+    region's centroid; the frame centre when nothing is blown out): the table away from it."""
+    from glowsim.sensor.stats import blown_out
+
+    H, W = img.shape[:2]
+    ys, xs = np.nonzero(blown_out(img))
+    cy, cx = (ys.mean(), xs.mean()) if len(ys) else (H / 2, W / 2)
+    y0 = 0 if cy > H / 2 else H - h
+    x0 = 0 if cx > W / 2 else W - w
+    return img[max(0, y0):max(0, y0) + h, max(0, x0):max(0, x0) + w]
+
+
 def figure(rows: dict[str, list[np.ndarray]], path: Path) -> None:
-    """One row of four 320×240 thumbnails per condition; columns at matching poses (the real
-    folders pair by time stamp; the simulated views are the benchmark's, so poses are similar in
-    kind, not identical)."""
+    """Per condition: a row of four 320×240 thumbnails, each with its structure statistics under
+    it (the simulated ones after the JPEG round trip the real captures had), and a row of the same
+    frames' full-resolution crops of the table away from the lamp. Columns at matching poses (the
+    real folders pair by time stamp; the simulated views are the benchmark's, so poses are similar
+    in kind, not identical)."""
     from PIL import Image, ImageDraw
 
-    tw, th, pad, head = 320, 240, 4, 22
+    tw, th, pad, head, foot = 320, 240, 4, 22, 16
     n = min(4, *(len(v) for v in rows.values()))
-    sheet = Image.new("RGB", (n * (tw + pad) + pad, len(rows) * (th + head) + pad), "white")
+    block = 2 * th + head + 2 * foot
+    sheet = Image.new("RGB", (n * (tw + pad) + pad, len(rows) * block + pad), "white")
     draw = ImageDraw.Draw(sheet)
     for row, (label, imgs) in enumerate(rows.items()):
-        y0 = row * (th + head)
-        draw.text((pad, y0 + 5), label, fill="black")
+        y0 = row * block
+        draw.text((pad, y0 + 5), f"{label} (below: full-resolution crop away from the lamp)",
+                  fill="black")
         picks = np.linspace(0, len(imgs) - 1, n).round().astype(int)
         for j, k in enumerate(picks):
-            thumb = Image.fromarray(imgs[k]).resize((tw, th), Image.BILINEAR)
-            sheet.paste(thumb, (pad + j * (tw + pad), y0 + head))
+            x = pad + j * (tw + pad)
+            img = imgs[k] if label.startswith("real") else jpeg_round_trip(imgs[k])
+            sheet.paste(Image.fromarray(img).resize((tw, th), Image.BILINEAR), (x, y0 + head))
+            st = structure_stats(img)
+            draw.text((x, y0 + head + th + 2),
+                      f"edges {st.edges:.3f}  noise {st.noise:.2f}  far {st.far_p50:.0f}/"
+                      f"{st.far_p90:.0f}  lamp {st.lamp_off:.2f}", fill="black")
+            sheet.paste(Image.fromarray(np.ascontiguousarray(far_crop(img))),
+                        (x, y0 + head + th + foot))
     path.parent.mkdir(parents=True, exist_ok=True)
     from glowsim.io import atomic_path
 
@@ -357,12 +406,14 @@ def figure(rows: dict[str, list[np.ndarray]], path: Path) -> None:
 
 TOLERANCE = {"detail": ("rel", 0.20), "mean_y": ("rel", 0.20), "frac_clipped": ("rel", 0.20), "frac_dark": ("rel", 0.20),
              "frac_dark_outer": ("rel", 0.20),
-             "red_green": ("abs", 0.10), "blue_green": ("abs", 0.10), "halo": ("rel", 0.20)}
+             "red_green": ("abs", 0.10), "blue_green": ("abs", 0.10), "halo": ("rel", 0.20),
+             "edges": ("rel", 0.30), "noise": ("rel", 0.30), "far_p50": ("rel", 0.30),
+             "far_p90": ("rel", 0.30), "lamp_off": ("abs", 0.08)}
 
 
 #: Statistics the table reports against the real ones without being a bar of the calibration (the
 #: issue's bars are the others): the visible structure, and where the dark pixels are
-REPORTED_ONLY = ("detail", "frac_dark_outer")
+REPORTED_ONLY = ("detail", "frac_dark_outer", "halo")
 
 
 def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dict]:
@@ -371,7 +422,8 @@ def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dic
     rows = []
     for cond, r, m in (("default", ref, sim), ("auto", ref_auto, sim_auto)):
         names = [(n, r[n], m[n]) for n in ("mean_y", "frac_clipped", "frac_dark", "frac_dark_outer",
-                                           "red_green", "blue_green", "detail")]
+                                           "red_green", "blue_green", "detail", *STRUCTURE,
+                                           "lamp_off")]
         names += [(f"halo {lo}-{hi} px", a, b) for (lo, hi), a, b in
                   zip(HALO_RINGS_PX, r["halo"] or [], m["halo"] or [])]
         for name, real_v, sim_v in names:
@@ -380,7 +432,8 @@ def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dic
             rows.append({"condition": cond, "statistic": name, "real": round(float(real_v), 4),
                          "simulated": round(float(sim_v), 4),
                          "error": round(float(err), 4), "tolerance": f"±{tol:.0%}" if kind == "rel" else f"±{tol}",
-                         "ok": bool(abs(err) <= tol), "bar": name not in REPORTED_ONLY})
+                         "ok": bool(abs(err) <= tol),
+                         "bar": name.split()[0] not in REPORTED_ONLY})
     return rows
 
 
@@ -438,6 +491,8 @@ def main() -> None:
                     help="fit the room's ambient light too (a factor on the scene's; needs --ambient-render)")
     ap.add_argument("--fit-detail", type=float, default=0.0, metavar="W",
                     help="weight of the detail statistic in the loss (default 0: reported only)")
+    ap.add_argument("--fit-structure", type=float, default=0.0, metavar="W",
+                    help="weight W on each structure statistic (edges, noise, far p50 / p90) in the loss")
     ap.add_argument("--fit-vignetting", action="store_true",
                     help="fit the lens's relative illumination cos^n θ too, with the dark fraction of "
                          "the frame's edges and corners (beyond 0.75 of the half diagonal) in the loss")
@@ -513,7 +568,8 @@ def main() -> None:
                       glare_fraction=d.optics.glare_fraction, glare_tint=tuple(d.optics.glare_tint),
                       vignetting_exponent=d.optics.vignetting_exponent)
         sim = stats_of(views, values)
-        best = (values, sim, loss_of(sim, ref, args.fit_detail, args.fit_vignetting), views)
+        best = (values, sim, loss_of(sim, ref, args.fit_detail, args.fit_vignetting,
+                                     args.fit_structure), views)
     grid = [] if args.no_fit else [(b, r) for b in (args.beta or BETAS) for r in (args.core_px or CORES)]
     for beta, core in grid:
         print(f"glare exponent {beta}, core {core} px:")
@@ -521,7 +577,7 @@ def main() -> None:
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, start, args.max_evals,
                                 args.fit_ambient and ambients is not None, args.fit_detail,
-                                args.fit_vignetting)
+                                args.fit_vignetting, args.fit_structure)
         values.update(glare_exponent=beta, glare_core_px=core)
         print(f"  -> loss {loss:.4f}")
         if best is None or loss < best[2]:
@@ -535,10 +591,10 @@ def main() -> None:
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, values, args.max_evals // 2,
                                 args.fit_ambient and ambients is not None, args.fit_detail,
-                                args.fit_vignetting)
+                                args.fit_vignetting, args.fit_structure)
         values.update(glare_exponent=beta, glare_core_px=core)
     sim_imgs, auto_imgs = simulate(views, values), simulate(views, values, auto=True)
-    sim, sim_auto = measure(sim_imgs), measure(auto_imgs)      # what the figure shows
+    sim, sim_auto = measure(sim_imgs, jpeg=True), measure(auto_imgs, jpeg=True)  # the figure's
     table = comparison(ref, sim, ref_auto, sim_auto)
     ok = all(row["ok"] for row in table if row["bar"])     # the calibration's bars
     result = {"reference": ref, "reference_auto": ref_auto, "readme": README_STATS,

@@ -25,6 +25,7 @@ Schema (every key is required unless marked optional)::
     resolution = [640, 480]        # capture width, height in pixels
     spp = 64
     max_depth = 8
+    denoise = true                 # optional, default false: Open Image Denoise on each render
 
     [search_space]
     name = "paper7"                # a named space, or instead a custom one:
@@ -98,6 +99,8 @@ class RenderSpec:
     resolution: tuple[int, int]
     spp: int
     max_depth: int
+    #: denoise each render (Open Image Denoise with albedo and normal; docs/rendering.md)
+    denoise: bool = False
 
     @property
     def width(self) -> int:
@@ -283,7 +286,7 @@ class Protocol:
                       "elevation_deg": list(v.elevation_deg),
                       "azimuth_deg": list(v.azimuth_deg), "target_jitter_m": v.target_jitter_m},
             "render": {"resolution": list(r.resolution), "spp": r.spp,
-                       "max_depth": r.max_depth},
+                       "max_depth": r.max_depth, "denoise": r.denoise},
             "search_space": self.search_space.to_dict(),
             "optimizer": self.optimizer.to_dict(),
             "scoring": {"iou": self.scoring.iou, "confidence": self.scoring.confidence},
@@ -370,7 +373,7 @@ _TOP = {"name", "description", "root_seed", "scenes", "views", "render", "search
         "optimizer", "scoring", "sensor", "runner", "schema"}
 _TABLES = {
     "views": ({"count", "radius_m", "elevation_deg", "azimuth_deg"}, {"seed", "target_jitter_m"}),
-    "render": ({"resolution", "spp", "max_depth"}, set()),
+    "render": ({"resolution", "spp", "max_depth"}, {"denoise"}),
     "search_space": (set(), {"name", "names", "lo", "hi"}),
     "scoring": ({"iou", "confidence"}, set()),
     "sensor": ({"preset"}, set()),
@@ -385,7 +388,8 @@ _EXAMPLES = {
     "views.azimuth_deg": "azimuth_deg = [0.0, 360.0]",
     "views.target_jitter_m": "target_jitter_m = 0.03",
     "render.resolution": "resolution = [640, 480]", "render.spp": "spp = 64",
-    "render.max_depth": "max_depth = 8", "search_space.name": 'name = "paper7"',
+    "render.max_depth": "max_depth = 8", "render.denoise": "denoise = true",
+    "search_space.name": 'name = "paper7"',
     "optimizer.name": 'name = "ga"',
     "scoring.iou": "iou = 0.5", "scoring.confidence": "confidence = 0.5",
     "sensor.preset": 'preset = "d435"', "runner.lockstep": "lockstep = 16",
@@ -445,6 +449,13 @@ def _float(where: _Where, table: str | None, key: str, value: Any, lo: float, hi
     if not (lo < value if lo_open else lo <= value) or value > hi:
         span = f"({lo}, {hi}]" if lo_open else f"[{lo}, {hi}]"
         raise where.fail(_key(table, key), f"must be in {span}, got {value}", fix)
+    return value
+
+
+def _bool(where: _Where, table: str | None, key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise where.fail(_key(table, key), f"expected true or false, got {_type_name(value)} "
+                                           f"({value!r})", _example(table, key))
     return value
 
 
@@ -528,6 +539,7 @@ def _parse(data: dict[str, Any], where: _Where, default_name: str) -> Protocol:
                     _int(where, "render", "resolution[1]", res[1], 1)),
         spp=_int(where, "render", "spp", t["spp"], 1),
         max_depth=_int(where, "render", "max_depth", t["max_depth"], 1),
+        denoise=_bool(where, "render", "denoise", t["denoise"]) if "denoise" in t else False,
     )
 
     search_space = _search_space(where, _table(where, data, "search_space"))

@@ -79,7 +79,7 @@ def ensure_renders(protocol: Protocol, scene: Path, scene_hash: str, progress: b
     poses = protocol_poses(protocol)
     render_scene(scene, out, views=poses, seed=protocol.seed("render"), spp=r.spp,
                  resolution=tuple(r.resolution), max_depth=r.max_depth, progress=progress,
-                 render_map=render_map)
+                 render_map=render_map, denoise=r.denoise)
     write_manifest(out)
     return out
 

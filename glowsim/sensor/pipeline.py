@@ -13,7 +13,7 @@ import torch
 
 from glowsim.sensor.isp import (backlight_forward, colour_coefficients, colour_forward, demosaic,
                                 post_coefficients, post_forward, tone_affine, tone_exponent,
-                                tone_power)
+                                noise_filter, tone_power)
 from glowsim.sensor.pixel import PixelCoefficients, pixel_coefficients, pixel_forward
 from glowsim.sensor.presets import SensorConfig
 
@@ -74,7 +74,7 @@ def run(phi: torch.Tensor, c: Coefficients, z: torch.Tensor | None, cfg: SensorC
         return x, v
     if not (ip and not bool(c.blc.any())):
         x = backlight_forward(x, c.blc, isp, ip)
-    w = tone_power(x, c.tone, isp, ip)
+    w = noise_filter(tone_power(x, c.tone, isp, ip), isp)
     sharpen = isp.sharpen and not (ip and not bool(c.kappa.any()))
     code = post_forward(w, c.post, c.post_offset, c.kappa, OUTPUT_MARGIN, ip, sharpen)
     return (code, raw) if with_raw else code

@@ -105,6 +105,7 @@ def _delete(table, key):
     (_set(None, "runner", 16), r"runner: expected a table \[runner\]"),
     (_set("views", "target_jitter_m", -0.1), r"\[views\] target_jitter_m: must be in \[0.0, 1.0\]"),
     (_set("views", "target_jitter_m", "far"), r"target_jitter_m: expected a number"),
+    (_set("render", "denoise", "yes"), r"\[render\] denoise: expected true or false, got a string"),
 ])
 def test_bad_values_are_one_line_errors(tmp_path, edit, expected):
     text = _error(_write(tmp_path, edit))
