@@ -1,7 +1,9 @@
 """Render a scene to linear HDR with exact ground truth, through the render cache.
 
 Per view: a path-traced RGB pass (box reconstruction filter, float32 film, fixed seed, so the
-result is bit-identical run to run), and an id pass with Mitsuba's `aov` integrator (`shape_index`,
+result is bit-identical run to run), optionally denoised (`RenderSettings.denoise`: an albedo and
+shading-normal pass with the `aov` integrator at the same spp and seed, then Open Image Denoise,
+glowsim.scene.denoise), and an id pass with Mitsuba's `aov` integrator (`shape_index`,
 1 spp, box filter). In LLVM/CUDA variants `shape_index` is Dr.Jit's registry id, not the position
 in `scene.shapes()`, so ids are mapped through `scene.shapes_dr()`. Each visible object is also
 rendered alone (same sensor, same sample positions) to measure how much of it is occluded.
@@ -48,6 +50,9 @@ class RenderSettings:
     params: dict[str, Any] = field(default_factory=dict)
     classes: tuple[str, ...] = DEFAULT_CLASSES
     variant: str | None = None
+    # Denoise the RGB pass (Open Image Denoise, fed the albedo and normal AOVs) before it is
+    # written as hdr.exr; ground truth is unaffected. Off by default (docs/rendering.md).
+    denoise: bool = False
 
     def validate(self) -> None:
         if self.spp <= 0:
@@ -95,6 +100,7 @@ class _Renderer:
         self.integrator = (scene.integrator() if spec.has_integrator and scene.integrator()
                            else mi.load_dict({"type": "path", "max_depth": settings.max_depth}))
         self.aov = mi.load_dict({"type": "aov", "aovs": "si:shape_index"})
+        self._aux = None       # the albedo + normal integrator, built on first use (denoise)
         self._scalar = mi.variant().startswith("scalar")
         if self._scalar:   # scalar variants: shape_index is the position in scene.shapes(), + 1
             reg = np.arange(1, len(scene.shapes()) + 1, dtype=np.int64)
@@ -135,11 +141,33 @@ class _Renderer:
         params.update()
         return sensor
 
-    def render(self, pose: ViewPose, seed: int) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    def render_rgb(self, pose: ViewPose, seed: int) -> np.ndarray:
+        """The path-traced RGB pass, float32 (H, W, 3) linear radiance, not denoised."""
         mi, s = self.mi, self.settings
         sensor = self.sensor(pose, s.spp)
-        hdr = np.asarray(mi.render(self.loaded.scene, sensor=sensor, integrator=self.integrator,
-                                   spp=s.spp, seed=seed), dtype=np.float32)[..., :3]
+        return np.asarray(mi.render(self.loaded.scene, sensor=sensor, integrator=self.integrator,
+                                    spp=s.spp, seed=seed), dtype=np.float32)[..., :3]
+
+    def render_aux(self, pose: ViewPose, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """(albedo, shading normal) of the first hit, float32 (H, W, 3) each, for the denoiser:
+        the `aov` integrator at the RGB pass's spp and seed on the same box-filtered film (the
+        same sample positions, so the same anti-aliased edges). About a quarter of the RGB
+        pass's time; it leaves the RGB pass's bits unchanged (it is a pass of its own)."""
+        mi, s = self.mi, self.settings
+        if self._aux is None:
+            self._aux = mi.load_dict({"type": "aov", "aovs": AUX_AOVS})
+        img = np.asarray(mi.render(self.loaded.scene, sensor=self.sensor(pose, s.spp),
+                                   integrator=self._aux, spp=s.spp, seed=seed), dtype=np.float32)
+        return img[..., 0:3], img[..., 3:6]
+
+    def render(self, pose: ViewPose, seed: int) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+        s = self.settings
+        hdr = self.render_rgb(pose, seed)
+        if s.denoise:
+            from glowsim.scene.denoise import denoise_hdr
+
+            albedo, normal = self.render_aux(pose, seed)
+            hdr = denoise_hdr(hdr, albedo, normal, **DENOISE_OPTIONS)
         id_sensor = self.sensor(pose, 1)
         reg = self._ids(self.loaded.scene, id_sensor, seed)
         reg = np.clip(reg, 0, len(self.lut) - 1)
@@ -166,10 +194,30 @@ class _Renderer:
         return hdr, inst.astype(np.uint16), anns
 
 
+#: The auxiliary images the denoiser is fed, as the `aov` integrator's `aovs` string.
+AUX_AOVS = "albedo:albedo,nn:sh_normal"
+#: How renders are denoised (glowsim.scene.denoise.denoise_hdr's options). cleanAux off: the
+#: AOVs carry the anti-aliasing of 16-32 samples, and OIDN's clean-aux network for "high" is
+#: about 2.3x slower here for a 4 % lower error (docs/rendering.md).
+DENOISE_OPTIONS = {"quality": "high", "clean_aux": False}
+
+
+def denoise_fields() -> dict[str, Any]:
+    """What determines a denoised render's bits beyond the RGB pass: the denoiser's library
+    version, options, thread count and auxiliary images. In the cache key and meta.json of
+    denoised renders only, so the keys of renders without denoising are unchanged. A UserError
+    without pyoidn (raised before anything is rendered)."""
+    from glowsim.scene.denoise import DENOISE_THREADS, oidn_version
+
+    return {"denoiser": "oidn", "oidn": oidn_version(), **DENOISE_OPTIONS,
+            "threads": DENOISE_THREADS, "aux": AUX_AOVS}
+
+
 def _meta(renderer: _Renderer, pose: ViewPose, seed: int) -> dict:
     import mitsuba as mi
 
     s, spec = renderer.settings, renderer.loaded.spec
+    extra = {"denoise": denoise_fields()} if s.denoise else {}
     return {"view": pose.index, "seed": seed, "spp": s.spp, "max_depth": s.max_depth,
             "variant": mi.variant(), "mitsuba": mi.__version__, "scene": str(spec.path),
             "scene_hash": spec.content_hash, "params": renderer.loaded.params,
@@ -177,7 +225,7 @@ def _meta(renderer: _Renderer, pose: ViewPose, seed: int) -> dict:
             "pose": {**pose.to_dict(), "to_world": pose.look_at_matrix().tolist()},
             "intrinsics": renderer.intr.to_dict(),
             "objects": [{"instance_id": k, "shape_id": o.shape_id, "category": o.category}
-                        for k, o in enumerate(renderer.loaded.objects, start=1)]}
+                        for k, o in enumerate(renderer.loaded.objects, start=1)], **extra}
 
 
 def _render_items(scene_path: str, settings: RenderSettings, items: list[tuple[dict, str, int]],
@@ -248,7 +296,7 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
                  recycle_every: int = 40, progress: bool = True,
                  radius: tuple[float, float] = (0.35, 0.60),
                  elevation_deg: tuple[float, float] = (40.0, 85.0),
-                 render_map=None) -> Path:
+                 render_map=None, denoise: bool = False) -> Path:
     """Render `views` (a count, sampled from `seed`, or explicit poses) into `out_dir`.
 
     Writes `view_XXX/{hdr.exr, instances.png, meta.json}`, `annotations.json` (COCO) and
@@ -259,6 +307,9 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
     ``REMOTE_CHUNK`` views) wherever it likes and yields each call's result as it comes back, in
     any order; this process puts the returned files into its render cache. The bytes are those a
     local render gives (tests/bench/test_suite.py).
+
+    ``denoise``: write the RGB pass denoised (``RenderSettings.denoise``); part of the cache key
+    only when on, so the keys of renders without it stay as they were.
     """
     from glowsim.scene.load import read_spec
     from glowsim.scene.variant import select_variant
@@ -266,7 +317,7 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
 
     settings = RenderSettings(spp=spp, resolution=tuple(resolution), max_depth=max_depth,
                               seed=seed, params=dict(params or {}), classes=tuple(classes),
-                              variant=variant)
+                              variant=variant, denoise=bool(denoise))
     settings.validate()
     poses = (sample_views(views, seed, radius, elevation_deg) if isinstance(views, int)
              else list(views))
@@ -278,6 +329,7 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
     chosen = select_variant(variant)
     cache = RenderCache(cache_root)
     eff_params = {k: str(v) for k, v in settings.params.items() if k in spec.defaults}
+    denoised = {"denoise": denoise_fields()} if settings.denoise else {}
     items, keys = [], []
     for pose in poses:
         vs = view_seed(seed, pose.index)
@@ -285,7 +337,8 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
                           "resolution": list(resolution), "max_depth": max_depth,
                           "variant": chosen, "mitsuba": mi.__version__, "pose": pose.to_dict(),
                           "seed": vs, "classes": list(settings.classes),
-                          "ignore": [IGNORE_MIN_FRACTION, IGNORE_MIN_PIXELS_640]})
+                          "ignore": [IGNORE_MIN_FRACTION, IGNORE_MIN_PIXELS_640],
+                          **denoised})
         keys.append(key)
         if not use_cache or cache.get(key) is None:
             items.append((pose.to_dict(), key, vs))
@@ -365,6 +418,8 @@ def _export(out: Path, poses: Sequence[ViewPose], keys: Sequence[str], cache: Re
         "info": {"description": f"glowsim render of {spec.path.name}", "version": "1"},
         "images": images, "annotations": annotations, "categories": cats})
     cfg = asdict(settings)
+    if not settings.denoise:      # render.json as before for renders without denoising
+        del cfg["denoise"]
     write_json_atomic(out / "render.json", {
         "scene": str(spec.path), "scene_hash": spec.content_hash, "settings": cfg,
         "views": [p.to_dict() for p in poses], "rendered_now": rendered,
