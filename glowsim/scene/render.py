@@ -312,7 +312,7 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
     only when on, so the keys of renders without it stay as they were.
     """
     from glowsim.scene.load import read_spec
-    from glowsim.scene.variant import select_variant
+    from glowsim.scene.variant import LLVM_TARGET_ENV, select_variant
     import mitsuba as mi
 
     settings = RenderSettings(spp=spp, resolution=tuple(resolution), max_depth=max_depth,
@@ -327,6 +327,7 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
     scene_xml = spec.path
     out = ensure_writable_dir(Path(out_dir))
     chosen = select_variant(variant)
+    pinned = os.environ.get(LLVM_TARGET_ENV) if chosen.startswith("llvm") else None
     cache = RenderCache(cache_root)
     eff_params = {k: str(v) for k, v in settings.params.items() if k in spec.defaults}
     denoised = {"denoise": denoise_fields()} if settings.denoise else {}
@@ -338,7 +339,8 @@ def render_scene(scene_xml: Path | str, out_dir: Path | str, views: int | Sequen
                           "variant": chosen, "mitsuba": mi.__version__, "pose": pose.to_dict(),
                           "seed": vs, "classes": list(settings.classes),
                           "ignore": [IGNORE_MIN_FRACTION, IGNORE_MIN_PIXELS_640],
-                          **denoised})
+                          # a pinned LLVM target renders other bits (docs/reproducibility.md)
+                          **({"llvm_target": pinned} if pinned else {}), **denoised})
         keys.append(key)
         if not use_cache or cache.get(key) is None:
             items.append((pose.to_dict(), key, vs))
