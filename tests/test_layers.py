@@ -27,7 +27,7 @@ PACKAGE = "glowsim"
 # sensor turns any HDR array into an image and must not need the renderer; what passes between
 # them is the HDR contract of docs/architecture.md).
 LAYERS: dict[str, int] = {"scene": 0, "sensor": 0, "perception": 1, "strategies": 2, "bench": 3,
-                          "cli": 4}
+                          "gym": 4, "cli": 5}
 # Which layer each glowsim.<first part> belongs to.
 CLI_MODULES = {"cli", "__main__"}
 # Shared utilities at the package root: every layer may import them, and they import no layer.

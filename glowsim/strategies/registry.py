@@ -36,7 +36,8 @@ OPTIMIZER_MODULES: tuple[str, ...] = ("glowsim.strategies.ga", "glowsim.strategi
 STRATEGY_MODULES: list[str] = ["glowsim.strategies.paper", "glowsim.strategies.beyond",
                                "glowsim.strategies.classical",
                                "glowsim.strategies.differentiable",
-                               "glowsim.strategies.per_object"]
+                               "glowsim.strategies.per_object",
+                               "glowsim.strategies.learned"]
 
 
 @dataclass(frozen=True)

@@ -330,7 +330,8 @@ def test_per_object_answers_fused_detections_the_runner_scores(tmp_path, camera,
 def test_all_means_every_registered_strategy_in_module_order():
     names = STRATEGIES.names()
     assert names[:4] == ["default", "auto", "nf", "nf_grad"]
-    assert names[4:] == list(NEW) and STRATEGIES.select("all") == names
+    # then the learned controller (issue #30, glowsim.strategies.learned)
+    assert names[4:] == list(NEW) + ["learned"] and STRATEGIES.select("all") == names
     from glowsim.bench.protocol import load_protocol
     from glowsim.bench.config import make_config
 

@@ -1,0 +1,176 @@
+"""The ``learned`` strategy and its policy: the bench runs it within 10 frames per view (frames and
+camera time in results.json), the shipped weights load only when their manifest vouches for them,
+and the SB3-trained actor exported to the strategies layer acts as SB3's deterministic predict."""
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+import bench_fakes  # noqa: E402
+
+from glowsim.bench.config import make_config  # noqa: E402
+from glowsim.bench.protocol import load_protocol  # noqa: E402
+from glowsim.bench.results import load_results  # noqa: E402
+from glowsim.bench.runner import run_benchmark  # noqa: E402
+from glowsim.errors import UserError  # noqa: E402
+from glowsim.gym import RenderFolders, World  # noqa: E402
+from glowsim.strategies import learned  # noqa: E402
+from glowsim.strategies.registry import STRATEGIES  # noqa: E402
+
+
+def policy(seed: int = 0, frame_size=(16, 12)) -> learned.PolicyNet:
+    from glowsim.sensor.params import SearchSpace
+
+    torch.manual_seed(seed)
+    return learned.PolicyNet({"names": list(SearchSpace.named("paper7").names),
+                              "frame_size": list(frame_size), "hidden": 16,
+                              "max_step": 0.25}).eval()
+
+
+@pytest.fixture
+def random_policy(monkeypatch):
+    monkeypatch.setattr(learned.LearnedStrategy, "policy", policy())
+
+
+def _run(tmp_path, renders, budget_line=None):
+    text = bench_fakes.TINY_PROTOCOL.format(seed=3)
+    if budget_line:
+        text = text.replace("population = 5\niterations = 4", budget_line)
+    (tmp_path / "tiny.toml").write_text(text)
+    cfg = make_config(load_protocol(tmp_path / "tiny.toml"), ("learned", "default"),
+                      out=tmp_path / "out", renders=renders, progress=False)
+    return load_results(run_benchmark(cfg, bench_fakes.components).out)
+
+
+def test_learned_is_registered():
+    assert "learned" in STRATEGIES.names()
+    assert STRATEGIES.get("learned").expected_frames(type("S", (), {"budget": 250})) == 9
+
+
+def test_the_bench_runs_learned_within_ten_frames(tmp_path, random_policy):
+    renders = bench_fakes.write_renders(tmp_path / "renders", n_views=3)
+    res = _run(tmp_path, renders, "population = 20\niterations = 30")    # budget 50: capped at 10
+    rec = res["strategies"]["learned"]
+    for v in rec["views"]:
+        assert v["evaluations"] == 9 and v["frames"] == 10 and len(v["trace"]) == 9
+        assert all(0.0 <= x <= 1.0 for x in v["x"])
+    assert rec["camera_s"] > 0
+    (tmp_path / "again").mkdir()
+    again = _run(tmp_path / "again", renders, "population = 20\niterations = 30")
+    assert [v["x"] for v in again["strategies"]["learned"]["views"]] == \
+        [v["x"] for v in rec["views"]]                      # deterministic
+
+
+def test_learned_never_exceeds_the_protocol_budget(tmp_path, random_policy):
+    renders = bench_fakes.write_renders(tmp_path / "renders", n_views=3)
+    res = _run(tmp_path, renders, "population = 3\niterations = 2")     # budget 5
+    assert {v["frames"] for v in res["strategies"]["learned"]["views"]} == {5}
+
+
+def test_the_strategy_moves_as_the_environment_does(tmp_path):
+    """The strategy's options after its moves are the env's action rule applied to the policy's
+    actions on the frames it captured (one definition of observation and action)."""
+    from glowsim.bench.context import RunContext
+    from glowsim.sensor.params import CameraParams, SearchSpace
+
+    renders = bench_fakes.write_renders(tmp_path / "renders", n_views=1)
+    world = World(RenderFolders([renders]), components=bench_fakes.components)
+    net = policy(1)
+    ctx = RunContext(space=SearchSpace.named("paper7"), base_params=CameraParams.default(),
+                     settings=type("S", (), {"budget": 10})(), root_seed=1, view=0,
+                     strategy="learned", camera=world.camera, prepared=world.prepared(0),
+                     perception=world.perception)
+    frames = []
+    orig = ctx.capture
+    ctx.capture = lambda x: frames.append((x.copy(), orig(x))) or frames[-1][1]
+    learned.LearnedStrategy.policy = net
+    try:
+        result = learned.LearnedStrategy().run(ctx)
+    finally:
+        learned.LearnedStrategy.policy = None
+    x = ctx.defaults.copy()
+    for (asked, frame) in frames:
+        np.testing.assert_array_equal(asked[0], x)
+        x = learned.apply_action(x, net.act(learned.observe_frames(frame[0], (16, 12)), x))
+    np.testing.assert_array_equal(result.x, x)
+    assert result.evaluations == len(frames) == 9
+
+
+def test_a_policy_file_loads_only_when_its_manifest_vouches(tmp_path):
+    from glowsim.perception.weights import save_weights
+
+    net = policy(2)
+    path = tmp_path / "models" / "p.pt"
+    save_weights(path, learned.POLICY_KIND, net.config, net.state_dict(), {"command": "test"})
+    back = learned.load_policy(path)
+    f = torch.zeros(3, 12, 16, dtype=torch.uint8)
+    np.testing.assert_array_equal(back.act(f, np.full(7, 0.5)), net.act(f, np.full(7, 0.5)))
+    data = bytearray(path.read_bytes())
+    data[-10] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(UserError, match="match no policy entry"):
+        learned.load_policy(path)
+    with pytest.raises(UserError, match="missing"):
+        learned.load_policy(tmp_path / "none.pt")
+
+
+def test_the_shipped_policy_is_in_the_manifest_and_runs_in_milliseconds():
+    import time
+
+    path = learned.default_policy_path()
+    if not path.is_file():
+        pytest.fail(f"{path} is not shipped")
+    from glowsim.perception.weights import read_manifest
+
+    entry = read_manifest(path.parent)["files"][path.name]
+    assert entry["kind"] == "policy" and entry["command"].startswith("python benchmarks/rl/")
+    assert entry["training"]["train_seconds"] > 0 and "general" in entry["data"]["variants"]
+    net = learned.load_policy()
+    f = torch.zeros(3, *net.frame_size[::-1], dtype=torch.uint8)
+    net.act(f, np.full(7, 0.5))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)       # as the bench runs it (glowsim.bench.executor.fix_torch)
+    best = np.inf
+    for _ in range(20):        # the best of 20: the machine may be busy with other work
+        t = time.perf_counter()
+        a = net.act(f, np.full(7, 0.5))
+        best = min(best, time.perf_counter() - t)
+    torch.set_num_threads(threads)
+    assert best < 0.02 and a.shape == (7,)
+
+
+def test_the_exported_actor_is_sb3s_deterministic_policy(tmp_path, repo_script):
+    sb3_policy = repo_script("benchmarks/rl/sb3_policy.py")
+    from stable_baselines3 import PPO
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    renders = bench_fakes.write_renders(tmp_path / "renders", n_views=2)
+    world = World(RenderFolders([renders]), components=bench_fakes.components)
+    venv = sb3_policy.SB3VecEnv(2, world, frame_size=(16, 12))
+    venv.seed(0)
+    model = PPO("MultiInputPolicy", venv, n_steps=9, batch_size=18, n_epochs=1, seed=0,
+                device="cpu", policy_kwargs=sb3_policy.policy_kwargs(hidden=16))
+    model.learn(18)
+    config = sb3_policy.policy_config(venv.envs[0], hidden=16)
+    entry = sb3_policy.export_policy(model, config, tmp_path / "m" / "policy.pt", {"command": "t"})
+    assert entry["kind"] == "policy"
+    net = learned.load_policy(tmp_path / "m" / "policy.pt")
+    obs = venv.reset()
+    want, _ = model.predict(obs, deterministic=True)
+    got = np.stack([net.act(torch.from_numpy(obs["frame"][i]), obs["options"][i])
+                    for i in range(2)])
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    # an ended episode comes back reset, with its last observation in the info
+    for _ in range(9):
+        obs, _, dones, infos = venv.step(np.zeros((2, 7), np.float32))
+    assert dones.all() and "terminal_observation" in infos[0]
+    assert venv.envs[0]._ep.frames == 1
+    shutil.rmtree(tmp_path / "m")
+    torch.set_num_threads(threads)
