@@ -332,6 +332,18 @@ def paper_poses(count: int, seed: int) -> list:
     return protocol_poses(dataclasses.replace(proto, views=views))
 
 
+def protocol_renders(name: str) -> Path:
+    """The bench's render folder of a protocol's views of the benchmark scene (what `glowsim
+    bench --protocol NAME` renders and reuses)."""
+    from glowsim.bench.protocol import load_protocol
+    from glowsim.bench.renders import ensure_renders
+    from glowsim.scene.load import read_spec
+
+    proto = load_protocol(name)
+    scene = REPO / proto.scenes[0]
+    return ensure_renders(proto, scene, read_spec(scene).content_hash, progress=True)
+
+
 def paper_denoise() -> bool:
     """Whether the `paper` protocol's renders are denoised (its [render] denoise)."""
     from glowsim.bench.protocol import load_protocol
@@ -471,6 +483,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--render", type=Path, help="glowsim render folder of the benchmark scene")
+    src.add_argument("--protocol", help="the views of this protocol (e.g. paper: all 83), from the "
+                                        "bench's render folder, rendered if missing")
     src.add_argument("--render-views", type=int, help="render this many views (twice) into --work")
     src.add_argument("--synthetic", type=int, help="use this many synthetic stand-in views")
     ap.add_argument("--ambient-render", type=Path, help="the same views rendered with lamp_radiance=0")
@@ -533,6 +547,8 @@ def main() -> None:
         source = {"synthetic_views": args.synthetic, "note": "stand-in, not the benchmark scene"}
     else:
         render_dir, ambient_dir = args.render, args.ambient_render
+        if args.protocol:
+            render_dir = protocol_renders(args.protocol)
         if args.render_views:
             render_dir, ambient_dir = render_pair(args.work, args.render_views, args.spp, args.seed,
                                                   scene_lamp=args.no_fit, scene=scene)

@@ -115,7 +115,8 @@ def test_the_vignetting_exponent_darkens_the_border_and_enters_the_fit(cal):
                     for n in (0.0, 4.0))
     assert strong["frac_dark_outer"] > flat["frac_dark_outer"]
     assert strong["mean_y"] < flat["mean_y"]
-    ref = dict(cal.measure(cal.simulate(views, dict(c, vignetting_exponent=1.0))))
+    ref = dict(cal.measure(cal.simulate(views, dict(c, vignetting_exponent=4.0))))
+    assert ref["frac_dark_outer"] > 0                              # a dark border to fit
     assert cal.loss_of(dict(ref, frac_dark_outer=2 * ref["frac_dark_outer"]), ref) == pytest.approx(
         cal.loss_of(ref, ref))                                     # not in the loss by default
     assert cal.loss_of(dict(ref, frac_dark_outer=2 * ref["frac_dark_outer"]), ref,
