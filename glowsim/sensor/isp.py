@@ -11,11 +11,12 @@ Stages, in order (each a function of (B, 3, H, W) tensors with per-sample (B, 1,
 3. backlight      x ← x · G,  G = clamp((Y_ref / Ȳ_local)^(s·bc), 1, G_max)   (shadow lifting)
 4. tone curve     y = ((x + ε)^p − ε^p) / ((1 + ε)^p − ε^p),  p = 300 / (γ_ref · gamma)
                   (γ_ref = 3: the UVC reading gamma = 100·γ, y ≈ x^(1/γ); 300 → x^(1/3))
-   noise filter   on w = (x + ε)^p, where shot noise is about even in code values: a 3×3 sigma
-                  filter (Lee 1983) applied `nr_passes` times, w ← w + g·(w̄ − w), w̄ the
-                  (β, 1, β)-weighted 3×3 mean,
-                  g = exp(−(255·(w − w̄))² / 2τ²): flat regions are smoothed, steps of more than
-                  a few τ (edges) kept; τ and β fitted to the real captures' flat-region noise
+   noise filter   on w = (x + ε)^p, where shot noise is about even in code values: a separable
+                  3×3 sigma filter (Lee 1983) applied `nr_passes` times; along each axis
+                  w ← (w + Σ g_j·w_j) / (1 + Σ g_j) over the two neighbours j,
+                  g_j = β·exp(−(255·(w_j − w))² / 2τ²): neighbours within a few τ are averaged,
+                  one across an edge does not count; τ fitted to the real captures' flat-region
+                  noise
 5. YCbCr adjust   Y ← c·(Y + κ·(Y − blur(Y)) − ½) + ½ + brightness/255,  C ← (sat/64)·R(hue)·C,
                   c = contrast/50, κ = sharpen_max · sharpness/100 (unsharp mask on luma)
 6. quantisation   code = floor(clamp(255·out + ½, 0, 255.5))
@@ -68,7 +69,7 @@ class IspConfig:
     tone_epsilon: float = 1e-3            # ε: keeps the curve's slope finite at black
     gamma_reference: float = 3.0          # γ at the default gamma option 300 (UVC: gamma = 100·γ)
     noise_filter: bool = True
-    nr_threshold: float = 12.0            # τ, code values (calibrated: docs/sensor-model.md)
+    nr_threshold: float = 10.0            # τ, code values (calibrated: docs/sensor-model.md)
     nr_spread: float = 1.0                # β: weight of the 3×3 neighbours (1: box, 0.5: binomial)
     nr_passes: int = 2                    # the filter applied this many times (support 2·passes + 1)
     sharpen: bool = True
@@ -273,19 +274,29 @@ def tone_power(x: torch.Tensor, p: torch.Tensor, cfg: IspConfig, ip: bool = Fals
     return iop(iop(iop(x, ip, "log"), ip, "mul", col(p)), ip, "exp")
 
 
+def _sigma_pass(w: torch.Tensor, b: float, k: float, dim: int) -> torch.Tensor:
+    """One 3-tap sigma-filter pass along ``dim`` (-1: W, -2: H), edges replicated: each neighbour
+    counts with weight β·exp(k·(255·Δ)²), Δ its difference from the centre."""
+    pad = (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1)
+    p = F.pad(w, pad, mode="replicate")
+    n = w.shape[dim]
+    lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
+    g_lo = torch.exp((lo - w).square() * k) * b
+    g_hi = torch.exp((hi - w).square() * k) * b
+    return (w + g_lo * lo + g_hi * hi) / (1.0 + g_lo + g_hi)
+
+
 def noise_filter(w: torch.Tensor, cfg: IspConfig) -> torch.Tensor:
     """The image processor's spatial noise filter on the power-law image w (B, 3, H, W), edges
-    replicated (module docstring, stage 4). Differentiable; the identity when off."""
+    replicated (module docstring, stage 4): a separable 3 × 3 sigma filter, each neighbour
+    weighted by how close it is to the centre, so a neighbour across an edge does not count.
+    Differentiable; the identity when off."""
     if not cfg.noise_filter or cfg.nr_threshold <= 0 or w.shape[-1] < 3 or w.shape[-2] < 3:
         return w
     b = float(cfg.nr_spread)
     k = -(255.0 ** 2) / (2.0 * cfg.nr_threshold ** 2)
     for _ in range(int(cfg.nr_passes)):
-        p = F.pad(w, (1, 1, 1, 1), mode="replicate")
-        t = (p[..., :-2] + p[..., 2:]) * b + p[..., 1:-1]
-        mean = ((t[..., :-2, :] + t[..., 2:, :]) * b + t[..., 1:-1, :]) * (1.0 / (1.0 + 2.0 * b) ** 2)
-        d = mean - w
-        w = w + torch.exp(d.square() * k) * d
+        w = _sigma_pass(_sigma_pass(w, b, k, -1), b, k, -2)
     return w
 
 

@@ -110,8 +110,10 @@ def test_output_pixels_average_the_sensor_pixels_they_are_scaled_from(sat_radian
     assert pixels_per_sample(1080, cfg) == 1.0 and pixels_per_sample(2160, cfg) == 1.0
     assert pixels_per_sample(48, dataclasses.replace(cfg, sensor_rows=None)) == 1.0
     base = Camera("d435").config
-    cams = [Camera(dataclasses.replace(base, pixel=dataclasses.replace(
-        base.pixel, sensor_rows=rows, fixed_pattern=False))) for rows in (None, 1080)]
+    cams = [Camera(dataclasses.replace(base, isp=dataclasses.replace(base.isp, noise_filter=False),
+                                       pixel=dataclasses.replace(base.pixel, sensor_rows=rows,
+                                                                 fixed_pattern=False)))
+            for rows in (None, 1080)]                 # the image processor's filter off: pixels only
     p = CameraParams.default().replace(sharpness=0)
     hdr = flat_field(480, 64, 0.03 * sat_radiance(cams[0]))
     sd = []
