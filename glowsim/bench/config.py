@@ -109,8 +109,11 @@ def make_config(protocol: Protocol, strategies: Sequence[str] | None = None,
                         f"write one of: {', '.join(EXECUTORS)}")
     given = kw.pop("jobs", None)
     threads = int(kw.pop("threads", 1))
-    if (given is not None and int(given) < 1) or threads < 1:
-        raise UserError(f"--jobs and --threads must be >= 1, got {given} and {threads}")
+    if given is not None and int(given) < 1:
+        raise UserError(f"--jobs must be >= 1, got {given}",
+                        "pass --jobs 1 (one worker) or the number of CPUs to use")
+    if threads < 1:
+        raise UserError(f"--threads must be >= 1, got {threads}", "pass --threads 1")
     jobs = (0 if executor == "ray" else 1) if given is None else int(given)
     address = kw.pop("address", None) or None
     if address is not None and executor != "ray":

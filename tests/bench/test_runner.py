@@ -195,13 +195,18 @@ def _cli(capsys, *args: str) -> tuple[int, str]:
     (("bench", "--strategy", "nf_grd"), "unknown strategy 'nf_grd'; known: .*did you mean 'nf_grad'"),
     (("bench", "--strategy", "nf,"), "empty strategy name"),
     (("bench", "--protocol", "papr"), "unknown protocol 'papr'.*did you mean 'paper'"),
-    (("bench", "--protocol", "ci", "--jobs", "0"), "--jobs and --threads must be >= 1"),
+    (("bench", "--protocol", "ci", "--jobs", "0"), "--jobs must be >= 1, got 0"),
 ])
 def test_bad_names_are_one_line_errors(capsys, args, message):
     rc, err = _cli(capsys, *args)
     assert rc == 2 and len(err.splitlines()) == 1
     import re
     assert re.search(message, err), err
+
+
+def test_jobs_zero_names_only_what_the_user_passed(capsys):
+    rc, err = _cli(capsys, "bench", "--protocol", "ci", "--jobs", "0")
+    assert rc == 2 and "--threads" not in err and "--jobs 1" in err
 
 
 def test_a_device_torch_cannot_use_is_a_one_line_error(capsys, monkeypatch):
