@@ -45,6 +45,14 @@ def native_output_held() -> Iterator[list[str]]:
                 print(held[0].rstrip("\n"), file=sys.stderr)
 
 
+def pixels_sha256(a: np.ndarray) -> str:
+    """SHA-256 of an array's raw pixels (C order), independent of any file encoding: the identity
+    of a frame (``image_sha256``) or a render in results.json and the golden files."""
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()
+
+
 def write_exr(path: Path, rgb: np.ndarray) -> str:
     """Write float32 H×W×3 linear RGB as a ZIP-compressed scanline EXR (float32 keeps values above
     65504, which half floats would clip: the lamp is that bright); returns the file's sha256."""

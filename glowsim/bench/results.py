@@ -92,11 +92,9 @@ def assemble_results(config, identity: dict[str, Any], render_dir: Path,
 def render_summary(render_dir: Path, views: Sequence[int]) -> dict[str, dict[str, Any]]:
     """Per view: the SHA-256 of the HDR's float32 pixels and its mean radiance per channel
     (what ``glowsim verify`` compares, exactly or within a bound)."""
-    import hashlib
-
     import numpy as np
 
-    from glowsim.imageio import read_exr
+    from glowsim.imageio import pixels_sha256, read_exr
 
     out: dict[str, dict[str, Any]] = {}
     for v in views:
@@ -104,7 +102,7 @@ def render_summary(render_dir: Path, views: Sequence[int]) -> dict[str, dict[str
         if not path.exists():
             continue
         hdr = np.ascontiguousarray(read_exr(path), dtype=np.float32)
-        out[str(int(v))] = {"sha256": hashlib.sha256(hdr.tobytes()).hexdigest(),
+        out[str(int(v))] = {"sha256": pixels_sha256(hdr),
                             "mean_rgb": [float(m) for m in
                                          hdr.reshape(-1, hdr.shape[-1]).mean(axis=0, dtype=np.float64)]}
     return out

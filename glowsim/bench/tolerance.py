@@ -24,6 +24,7 @@ it. Any other difference fails.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
@@ -92,6 +93,27 @@ def near_tie(old: Sequence[float], new: Sequence[float], tol: Tolerances = TOLER
     return None
 
 
+def short(value: Any) -> str:
+    """A value in a difference line: a 64-character hash cut to 12, a number as it is, anything
+    else as JSON."""
+    if isinstance(value, str) and len(value) == 64:
+        return value[:12] + "…"
+    return json.dumps(value) if not isinstance(value, (int, float)) or isinstance(value, bool) \
+        else str(value)
+
+
+def choice_differences(where: str, x: dict[str, Any], y: dict[str, Any]) -> list[str]:
+    """One line per chosen option and per correct count that differ between two view records;
+    compared exactly in both modes."""
+    lines = [f"{where}: option {opt} {short(x['options'].get(opt))} → "
+             f"{short(y['options'].get(opt))}"
+             for opt in {**x["options"], **y["options"]}
+             if x["options"].get(opt) != y["options"].get(opt)]
+    if x.get("correct") != y.get("correct"):
+        lines.append(f"{where}: correct {x.get('correct')} → {y.get('correct')}")
+    return lines
+
+
 FrameReader = Callable[[str, str], "np.ndarray | None"]
 
 
@@ -110,13 +132,7 @@ def _view_lines(name: str, view: str, x: dict[str, Any], y: dict[str, Any],
                         f"({tx[i]:.6g}, {tx[j]:.6g} in the golden; {ty[i]:.6g}, {ty[j]:.6g} now) "
                         "swap order within the bound, so the search took the other branch; "
                         "options, count and frame of this item not compared")
-        for opt in [o for o in {**x["options"], **y["options"]}]:
-            if x["options"].get(opt) != y["options"].get(opt):
-                fails.append(f"{where}: option {opt} {x['options'].get(opt)} → "
-                             f"{y['options'].get(opt)}")
-        if x.get("correct") != y.get("correct"):
-            fails.append(f"{where}: correct {x.get('correct')} → {y.get('correct')}")
-        return fails, None
+        return choice_differences(where, x, y), None
     if len(tx) != len(ty):
         fails.append(f"{where}: {len(tx)} objective values in the golden, {len(ty)} now")
     worst = max((relative_difference(a, b, tol.objective_floor) for a, b in zip(tx, ty)),

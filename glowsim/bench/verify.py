@@ -25,7 +25,9 @@ from pathlib import Path
 from typing import Any
 
 from glowsim.bench.config import ComponentsFactory, default_components, make_config
+from glowsim.bench.tolerance import choice_differences, short
 from glowsim.errors import UserError
+from glowsim.imageio import pixels_sha256, read_png
 from glowsim.io import write_json_atomic
 from glowsim.paths import REPO_ROOT
 
@@ -68,6 +70,14 @@ def _platform_of_old_results(results: dict[str, Any]) -> dict[str, Any]:
     return {"cpu_model": machine.split(",")[0], "recorded": False}
 
 
+def _write_golden(results: dict[str, Any], run_dir: Path, golden_path: Path) -> dict[str, Any]:
+    """Write the golden file of ``results`` and, first, the run's frames beside it."""
+    write_frames(results, Path(run_dir), golden_path)
+    new = golden_of(results)
+    write_json_atomic(golden_path, new)
+    return new
+
+
 def frames_dir(golden_path: Path) -> Path:
     """Where a golden file's final frames are kept: ``ci.json`` → ``ci.frames/``."""
     golden_path = Path(golden_path)
@@ -87,7 +97,7 @@ def write_frames(results: dict[str, Any], run_dir: Path, golden_path: Path) -> N
         for v in rec["views"]:
             src = Path(run_dir) / v["image"]
             img = _read_frame(src)
-            if img is None or _pixels_sha(img) != v["image_sha256"]:
+            if img is None or pixels_sha256(img) != v["image_sha256"]:
                 shutil.rmtree(stage, ignore_errors=True)
                 raise UserError(f"{src} is missing or does not match its image_sha256 in "
                                 "results.json", "rerun the bench into a fresh --out folder")
@@ -102,16 +112,7 @@ def write_frames(results: dict[str, Any], run_dir: Path, golden_path: Path) -> N
     shutil.rmtree(old, ignore_errors=True)
 
 
-def _pixels_sha(img) -> str:
-    import hashlib
-
-    import numpy as np
-
-    return hashlib.sha256(np.ascontiguousarray(img).tobytes()).hexdigest()
-
-
 def _read_frame(path: Path):
-    from glowsim.imageio import read_png
 
     try:
         return read_png(path) if Path(path).exists() else None
@@ -119,24 +120,17 @@ def _read_frame(path: Path):
         return None
 
 
-def _short(value: Any) -> str:
-    if isinstance(value, str) and len(value) == 64:
-        return value[:12] + "…"
-    return json.dumps(value) if not isinstance(value, (int, float)) or isinstance(value, bool) \
-        else str(value)
-
-
 def differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     """Readable lines, one per difference between two golden dicts (empty: identical)."""
     lines: list[str] = []
     for key, what in (("protocol_fingerprint", "protocol"), ("scene_hash", "scene")):
         if old.get(key) != new.get(key):
-            lines.append(f"{what} changed: {_short(old.get(key))} → {_short(new.get(key))}")
+            lines.append(f"{what} changed: {short(old.get(key))} → {short(new.get(key))}")
     ro, rn = old.get("renders") or {}, new.get("renders") or {}
     for view in sorted(set(ro) & set(rn), key=int):
         if ro[view].get("sha256") != rn[view].get("sha256"):
-            lines.append(f"render of view {int(view)}: sha256 {_short(ro[view].get('sha256'))} → "
-                         f"{_short(rn[view].get('sha256'))}")
+            lines.append(f"render of view {int(view)}: sha256 {short(ro[view].get('sha256'))} → "
+                         f"{short(rn[view].get('sha256'))}")
     so, sn = old.get("strategies", {}), new.get("strategies", {})
     for name in sorted(set(so) - set(sn)):
         lines.append(f"{name}: in the golden file, not run now")
@@ -158,15 +152,10 @@ def differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
                 lines.append(f"{where}: {'missing now' if view not in vb else 'new view'}")
                 continue
             x, y = va[view], vb[view]
-            for opt in [o for o in {**x["options"], **y["options"]}]:
-                if x["options"].get(opt) != y["options"].get(opt):
-                    lines.append(f"{where}: option {opt} {_short(x['options'].get(opt))} → "
-                                 f"{_short(y['options'].get(opt))}")
-            if x.get("correct") != y.get("correct"):
-                lines.append(f"{where}: correct {x.get('correct')} → {y.get('correct')}")
+            lines += choice_differences(where, x, y)
             if x.get("image_sha256") != y.get("image_sha256"):
-                lines.append(f"{where}: final image sha256 {_short(x.get('image_sha256'))} → "
-                             f"{_short(y.get('image_sha256'))}")
+                lines.append(f"{where}: final image sha256 {short(x.get('image_sha256'))} → "
+                             f"{short(y.get('image_sha256'))}")
             for key in ("final", "trace"):          # bit-identical on the same platform
                 if key in x and key in y and x[key] != y[key]:
                     lines.append(f"{where}: {'final objective values' if key == 'final' else 'optimiser trace'} differ")
@@ -224,8 +213,7 @@ def check(results: dict[str, Any], golden_path: Path, update: bool = False,
         if run_dir is None:
             raise UserError("glowsim verify --update needs the run's frames",
                             "pass the bench folder (run_dir)")
-        write_frames(results, run_dir, golden_path)
-        write_json_atomic(golden_path, new)
+        _write_golden(results, run_dir, golden_path)
         if old is None:
             return 0, f"wrote {golden_path}: {len(new['strategies'])} strategies, {n} items"
         diff = differences(old, new)
@@ -276,11 +264,9 @@ def golden_from_run(run_dir: Path, golden_path: Path) -> str:
     bench folder, e.g. one made on another machine, without running anything."""
     from glowsim.bench.results import load_results
 
-    results = load_results(run_dir)
-    write_frames(results, Path(run_dir), golden_path)
-    new = golden_of(results)
-    write_json_atomic(golden_path, new)
     from glowsim.bench.platform import describe
+
+    new = _write_golden(load_results(run_dir), Path(run_dir), golden_path)
 
     n = sum(len(s["views"]) for s in new["strategies"].values())
     return (f"wrote {golden_path} from {run_dir}: {len(new['strategies'])} strategies, {n} "

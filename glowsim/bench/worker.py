@@ -19,7 +19,6 @@ to it instead, on a machine that shares no file system with the driver.
 """
 from __future__ import annotations
 
-import hashlib
 import time
 from functools import partial
 from pathlib import Path
@@ -32,6 +31,7 @@ from glowsim.bench.context import RunContext
 from glowsim.bench.lockstep import Lockstep
 from glowsim.bench.run_folder import ITEM_FORMAT, image_rel
 from glowsim.bench.run_folder import write_item as write_sealed_item
+from glowsim.imageio import pixels_sha256
 
 
 class SceneRun(NamedTuple):
@@ -221,7 +221,7 @@ class Worker:
                       "roi_gradient": float(analysis.roi[0])},
             "detections": _detections_json(dets, perception.classes),
             "image": image_rel(strategy, view),
-            "image_sha256": hashlib.sha256(np.ascontiguousarray(img).tobytes()).hexdigest(),
+            "image_sha256": pixels_sha256(img),
             "gradient_image": image_rel(strategy, view, "_grad"), "gradient_max": gmax,
         }
 

@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 from tqdm import tqdm
 
+from glowsim.imageio import pixels_sha256
 from glowsim.io import ensure_writable_dir, write_bytes_atomic
 from glowsim.paths import ASSETS_DIR
 from glowsim.scene.meshes import CLASS_BUILDERS
@@ -118,7 +119,7 @@ def build_assets(out: Path | None = None) -> dict:
             img = builder()
             info = {"kind": "texture", "size_px": [int(img.shape[1]), int(img.shape[0])],
                     "channels": 1 if img.ndim == 2 else int(img.shape[2]),
-                    "pixels_sha256": _sha256(np.ascontiguousarray(img).tobytes())}
+                    "pixels_sha256": pixels_sha256(img)}
             return png_bytes(img), info
         jobs.append((f"textures/{name}.png", make_tex))
 
