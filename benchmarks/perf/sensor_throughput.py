@@ -3,6 +3,7 @@
     python benchmarks/perf/sensor_throughput.py                  # uint8 captures, batch 32
     python benchmarks/perf/sensor_throughput.py --float          # differentiable path, fwd + bwd
     python benchmarks/perf/sensor_throughput.py --hdr out/render/view_000/hdr.exr
+    python benchmarks/perf/sensor_throughput.py --no-noise-filter   # what the noise filter costs
 
 Options vary per capture (random points of the paper7 space, so backlight compensation is on for
 about half), as in an optimiser's population. The view is prepared once (glare, vignetting,
@@ -46,6 +47,8 @@ def main() -> None:
     ap.add_argument("--hdr", default=None, help="an EXR to capture (default: synthetic backlit view)")
     ap.add_argument("--float", dest="float_path", action="store_true",
                     help="time capture_float forward + backward instead of uint8 capture")
+    ap.add_argument("--no-noise-filter", action="store_true",
+                    help="the image processor's noise filter off (what it costs)")
     args = ap.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -56,6 +59,8 @@ def main() -> None:
     else:
         hdr = backlit_hdr(args.height, args.width, seed=0)
     cam = Camera(args.preset, device=args.device)
+    if args.no_noise_filter:
+        cam = Camera(cam.config.replace(**{"isp.noise_filter": False}), device=args.device)
     t0 = time.perf_counter()
     view = cam.prepare(hdr)
     prep_s = time.perf_counter() - t0

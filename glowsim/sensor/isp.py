@@ -274,19 +274,26 @@ def tone_power(x: torch.Tensor, p: torch.Tensor, cfg: IspConfig, ip: bool = Fals
     return iop(iop(iop(x, ip, "log"), ip, "mul", col(p)), ip, "exp")
 
 
-def _sigma_pass(w: torch.Tensor, b: float, k: float, dim: int) -> torch.Tensor:
+def _sigma_pass(w: torch.Tensor, b: float, k: float, dim: int, ip: bool = False) -> torch.Tensor:
     """One 3-tap sigma-filter pass along ``dim`` (-1: W, -2: H), edges replicated: each neighbour
-    counts with weight β·exp(k·(255·Δ)²), Δ its difference from the centre."""
+    counts with weight β·exp(k·(255·Δ)²), Δ its difference from the centre. ``ip``: the no-grad
+    path, on four temporaries instead of a dozen (same operations in the same order, same bits)."""
     pad = (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1)
     p = F.pad(w, pad, mode="replicate")
     n = w.shape[dim]
     lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
-    g_lo = torch.exp((lo - w).square() * k) * b
-    g_hi = torch.exp((hi - w).square() * k) * b
-    return (w + g_lo * lo + g_hi * hi) / (1.0 + g_lo + g_hi)
+    if not ip:
+        g_lo = torch.exp((lo - w).square() * k) * b
+        g_hi = torch.exp((hi - w).square() * k) * b
+        return (w + g_lo * lo + g_hi * hi) / (1.0 + g_lo + g_hi)
+    g_lo = (lo - w).square_().mul_(k).exp_().mul_(b)
+    g_hi = (hi - w).square_().mul_(k).exp_().mul_(b)
+    den = (g_lo + 1.0).add_(g_hi)
+    num = g_lo.mul_(lo).add_(w).add_(g_hi.mul_(hi))
+    return num.div_(den)
 
 
-def noise_filter(w: torch.Tensor, cfg: IspConfig) -> torch.Tensor:
+def noise_filter(w: torch.Tensor, cfg: IspConfig, ip: bool = False) -> torch.Tensor:
     """The image processor's spatial noise filter on the power-law image w (B, 3, H, W), edges
     replicated (module docstring, stage 4): a separable 3 × 3 sigma filter, each neighbour
     weighted by how close it is to the centre, so a neighbour across an edge does not count.
@@ -296,7 +303,7 @@ def noise_filter(w: torch.Tensor, cfg: IspConfig) -> torch.Tensor:
     b = float(cfg.nr_spread)
     k = -(255.0 ** 2) / (2.0 * cfg.nr_threshold ** 2)
     for _ in range(int(cfg.nr_passes)):
-        w = _sigma_pass(_sigma_pass(w, b, k, -1), b, k, -2)
+        w = _sigma_pass(_sigma_pass(w, b, k, -1, ip), b, k, -2, ip)
     return w
 
 

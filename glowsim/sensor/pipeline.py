@@ -74,7 +74,7 @@ def run(phi: torch.Tensor, c: Coefficients, z: torch.Tensor | None, cfg: SensorC
         return x, v
     if not (ip and not bool(c.blc.any())):
         x = backlight_forward(x, c.blc, isp, ip)
-    w = noise_filter(tone_power(x, c.tone, isp, ip), isp)
+    w = noise_filter(tone_power(x, c.tone, isp, ip), isp, ip)
     sharpen = isp.sharpen and not (ip and not bool(c.kappa.any()))
     code = post_forward(w, c.post, c.post_offset, c.kappa, OUTPUT_MARGIN, ip, sharpen)
     return (code, raw) if with_raw else code

@@ -47,3 +47,8 @@ def test_gradcheck():
     w = _noisy_step(3.0, 30.0)[..., :8, :8].clone().requires_grad_(True)
     cfg = dataclasses.replace(IspConfig(), nr_passes=1)
     assert torch.autograd.gradcheck(lambda x: noise_filter(x, cfg), (w,), eps=1e-6, atol=1e-5)
+
+
+def test_in_place_path_gives_the_same_bits():
+    w = _noisy_step(3.0, 40.0)
+    assert torch.equal(noise_filter(w.clone(), IspConfig(), ip=True), noise_filter(w, IspConfig()))
