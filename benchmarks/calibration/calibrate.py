@@ -76,6 +76,7 @@ STRUCTURE = ("edges", "noise", "far_p50", "far_p90")
 BETAS = (1.75, 2.0, 2.25, 2.5)                             # glare tail exponents tried
 CORES = (3.0,)                                             # glare core radii tried (px at 640)
 ETA_MAX = 0.5   # glare fraction bound: beyond it the "image" is mostly halo (the fit drifts there)
+HALO_START = 0.15   # the wide halo's share where a fit with --halo starts it
 
 
 # ----------------------------------------------------------------------------------- statistics
@@ -108,15 +109,22 @@ class View:
     core_b: torch.Tensor
     tail_b: torch.Tensor
     focal_px: float | None = None
+    halo_a: torch.Tensor | None = None      # the wide halo's convolution of A and of B (None:
+    halo_b: torch.Tensor | None = None      # the fit has no halo)
 
 
 def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0: float,
-                focal: list[float | None], beta: float, core_px: float | None = None) -> list[View]:
+                focal: list[float | None], beta: float, core_px: float | None = None,
+                halo: tuple[float, float] | None = None) -> list[View]:
+    """``halo`` (radius px, exponent): also convolve each part with the wide halo's shape."""
     cfg = preset("d435")
     core_cfg = dataclasses.replace(cfg.optics, glare=False)
     tail_cfg = dataclasses.replace(cfg.optics, glare=True, glare_fraction=1.0, blur_sigma_px=0.0,
                                    glare_tint=(1.0, 1.0, 1.0), glare_exponent=beta,
-                                   glare_core_px=cfg.optics.glare_core_px if core_px is None else core_px)
+                                   glare_core_px=cfg.optics.glare_core_px if core_px is None else core_px,
+                                   halo_fraction=0.0)
+    halo_cfg = None if halo is None else dataclasses.replace(tail_cfg, glare_core_px=halo[0],
+                                                             glare_exponent=halo[1])
     cam = torch.as_tensor(cfg.isp.camera_matrix, dtype=torch.float32)
     views = []
     for i, hdr in enumerate(hdrs):
@@ -127,8 +135,20 @@ def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0
             raw = torch.einsum("ij,jhw->ihw", cam, torch.from_numpy(np.ascontiguousarray(x)).permute(2, 0, 1))
             raw = raw.clamp_min(0.0)
             parts += [apply_psf(raw, core_cfg), apply_psf(raw, tail_cfg)]
-        views.append(View(parts[0], parts[1], parts[2], parts[3], focal[i]))
+            if halo_cfg is not None:
+                parts.append(apply_psf(raw, halo_cfg))
+        if halo_cfg is None:
+            views.append(View(parts[0], parts[1], parts[2], parts[3], focal[i]))
+        else:
+            views.append(View(parts[0], parts[1], parts[3], parts[4], focal[i], parts[2], parts[5]))
     return views
+
+
+def halo_shape(halo: tuple[float, float] | None) -> dict[str, float]:
+    """The wide halo's fixed shape as constants (the preset's where the fit has no halo)."""
+    o = preset("d435").optics
+    return {"halo_px": halo[0], "halo_exponent": halo[1]} if halo else {
+        "halo_px": o.halo_px, "halo_exponent": o.halo_exponent}
 
 
 def vignetting_of(c: dict[str, float]) -> float:
@@ -143,6 +163,7 @@ def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list
     tint = tuple(c.get("glare_tint", (1.0, 1.0, 1.0)))
     cfg = preset("d435").replace(**{"pixel.radiometric_constant": c["radiometric_constant"],
                                     "optics.glare_fraction": c["glare_fraction"],
+                                    "optics.halo_fraction": c.get("halo_fraction", 0.0),
                                     "optics.glare_tint": tint,
                                     "isp.gamma_reference": c["gamma_reference"],
                                     "optics.vignetting_exponent": vignetting_of(c)})
@@ -151,9 +172,12 @@ def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list
     colour = torch.tensor(c.get("lamp_colour_raw", (1.0, 1.0, 1.0)), dtype=torch.float32).view(3, 1, 1)
     lamp = c["lamp_radiance"] * colour       # the lamp's light per raw channel
     amb = c.get("ambient_scale", 1.0)        # the room's light, relative to the render's
+    eta_h = (c.get("halo_fraction", 0.0) * torch.tensor(tint, dtype=torch.float32)).clamp(0, 1).view(3, 1, 1)
     out = []
     for i, v in enumerate(views):
         irr = (1 - eta) * (amb * v.core_a + lamp * v.core_b) + eta * (amb * v.tail_a + lamp * v.tail_b)
+        if v.halo_a is not None and c.get("halo_fraction", 0.0) > 0:
+            irr = irr + eta_h * (amb * (v.halo_a - v.core_a) + lamp * (v.halo_b - v.core_b))
         irr = irr * relative_illumination(irr.shape[1], irr.shape[2], cfg.optics, v.focal_px)
         prep = cam.prepare_irradiance(irr)
         p = CameraParams.default()
@@ -201,8 +225,8 @@ def loss_of(sim: dict, ref: dict, detail_weight: float = 0.0, outer_dark: bool =
 def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, fit_gamma: bool,
         start: dict[str, float], max_evals: int, fit_ambient: bool = False,
         detail_weight: float = 0.0, fit_vignetting: bool = False,
-        structure_weight: float = 0.0, ref_auto: dict | None = None, auto_weight: float = 0.0
-        ) -> tuple[dict[str, float], dict[str, float], float]:
+        structure_weight: float = 0.0, ref_auto: dict | None = None, auto_weight: float = 0.0,
+        fit_halo: bool = False) -> tuple[dict[str, float], dict[str, float], float]:
     """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale][, n]); returns
     constants, statistics, loss. With ``auto_weight`` the auto condition's statistics against
     ``ref_auto`` enter the loss too (the same terms, times that weight): the camera's own
@@ -212,6 +236,7 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
     k_lamp = 2 + int(fit_gamma)
     k_amb = k_lamp + int(fit_lamp)
     k_vig = k_amb + int(fit_ambient)
+    k_halo = k_vig + int(fit_vignetting)
 
     def unpack(z):
         return {"radiometric_constant": math.exp(z[0]), "glare_fraction": z[1],
@@ -220,7 +245,8 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
                 "ambient_scale": math.exp(z[k_amb]) if fit_ambient else start.get("ambient_scale", 1.0),
                 "glare_tint": start.get("glare_tint", (1.0, 1.0, 1.0)),
                 "lamp_colour_raw": start.get("lamp_colour_raw", (1.0, 1.0, 1.0)),
-                "vignetting_exponent": z[k_vig] if fit_vignetting else vignetting_of(start)}
+                "vignetting_exponent": z[k_vig] if fit_vignetting else vignetting_of(start),
+                "halo_fraction": z[k_halo] if fit_halo else start.get("halo_fraction", 0.0)}
 
     def loss(z):
         c = unpack(z)
@@ -236,9 +262,10 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
               f"{s['far_p90']:.0f}  K={c['radiometric_constant']:9.0f} eta={c['glare_fraction']:.3f} "
               f"n={c['vignetting_exponent']:.2f} dark outer {s['frac_dark_outer']:.3f} "
               f"gref={c['gamma_reference']:.2f} L={c['lamp_radiance']:7.2f} amb={c['ambient_scale']:.2f} "
+              f"eta_h={c['halo_fraction']:.3f} "
               f"mean Y {s['mean_y']:5.1f} detail {s['detail']:.2f} "
               f"clipped {s['frac_clipped']:.4f} dark {s['frac_dark']:.4f} median {s['median_y']:5.1f} "
-              f"std {s['std_y']:5.1f} halo {[round(h) for h in s['halo']]}  loss {err:.4f}", flush=True)
+              f"std {s['std_y']:5.1f} halo {[round(h) if math.isfinite(h) else None for h in s['halo']]}  loss {err:.4f}", flush=True)
         return err
 
     z0 = [math.log(start["radiometric_constant"]), start["glare_fraction"]]
@@ -260,6 +287,10 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
         z0.append(vignetting_of(start))
         bounds.append(VIGNETTING_BOUNDS)
         steps.append(-0.8)
+    if fit_halo:
+        z0.append(start.get("halo_fraction", 0.0) or HALO_START)
+        bounds.append((0.0, ETA_MAX))
+        steps.append(0.1)
     simplex = np.vstack([z0] + [np.asarray(z0) + np.eye(len(z0))[i] * steps[i] for i in range(len(z0))])
     res = minimize(loss, z0, method="Nelder-Mead", bounds=bounds,
                    options={"maxfev": max_evals, "xatol": 1e-3, "fatol": 1e-5, "initial_simplex": simplex})
@@ -487,7 +518,9 @@ def write_preset(values: dict[str, float]) -> None:
                       ("D435_GLARE_FRACTION", "glare_fraction"), ("D435_GLARE_EXPONENT", "glare_exponent"),
                       ("D435_GLARE_CORE_PX", "glare_core_px"),
                       ("D435_GAMMA_REFERENCE", "gamma_reference"), ("D435_GLARE_TINT", "glare_tint"),
-                      ("D435_VIGNETTING_EXPONENT", "vignetting_exponent")):
+                      ("D435_VIGNETTING_EXPONENT", "vignetting_exponent"),
+                      ("D435_HALO_FRACTION", "halo_fraction"), ("D435_HALO_PX", "halo_px"),
+                      ("D435_HALO_EXPONENT", "halo_exponent")):
         value = values[key]
         literal = f"({', '.join(f'{v:.4g}' for v in value)})" if isinstance(value, tuple) else f"{value:.6g}"
         text, n = re.subn(rf"^{name} = .*$", f"{name} = {literal}", text, flags=re.M)
@@ -558,6 +591,8 @@ def main() -> None:
                     help="weight of the detail statistic in the loss (default 0: reported only)")
     ap.add_argument("--fit-structure", type=float, default=0.0, metavar="W",
                     help="weight W on each structure statistic (edges, noise, far p50 / p90) in the loss")
+    ap.add_argument("--halo", type=float, nargs=2, default=None, metavar=("RADIUS_PX", "EXPONENT"),
+                    help="fit a second, wide glare component of this shape too (its share η_h)")
     ap.add_argument("--fit-auto", type=float, default=0.0, metavar="W",
                     help="put the auto condition's statistics in the loss too, with weight W")
     ap.add_argument("--fit-vignetting", action="store_true",
@@ -627,13 +662,16 @@ def main() -> None:
         earlier = json.loads(args.start_from.read_text())["fitted"]
         start.update({k: (tuple(v) if isinstance(v, list) else v) for k, v in earlier.items()
                       if k in ("lamp_radiance", "lamp_colour_raw")
-                      or (args.start_all and k in ("radiometric_constant", "glare_fraction",
+                      or (args.start_all and k in ("radiometric_constant", "glare_fraction", "halo_fraction",
                                                    "ambient_scale", "vignetting_exponent"))})
     best = None
     if args.no_fit:                 # evaluate the preset as it is: the table and the figure
         beta = d.optics.glare_exponent
-        views = split_views(hdrs, ambients, lamp0, focal, beta, d.optics.glare_core_px)
+        views = split_views(hdrs, ambients, lamp0, focal, beta, d.optics.glare_core_px,
+                            (d.optics.halo_px, d.optics.halo_exponent) if d.optics.halo_fraction else None)
         values = dict(start, glare_exponent=beta, glare_core_px=d.optics.glare_core_px,
+                      halo_fraction=d.optics.halo_fraction, halo_px=d.optics.halo_px,
+                      halo_exponent=d.optics.halo_exponent,
                       glare_fraction=d.optics.glare_fraction, glare_tint=tuple(d.optics.glare_tint),
                       vignetting_exponent=d.optics.vignetting_exponent)
         sim = stats_of(views, values)
@@ -642,12 +680,13 @@ def main() -> None:
     grid = [] if args.no_fit else [(b, r) for b in (args.beta or BETAS) for r in (args.core_px or CORES)]
     for beta, core in grid:
         print(f"glare exponent {beta}, core {core} px:")
-        views = split_views(hdrs, ambients, lamp0, focal, beta, core)
+        views = split_views(hdrs, ambients, lamp0, focal, beta, core, args.halo)
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, start, args.max_evals,
                                 args.fit_ambient and ambients is not None, args.fit_detail,
-                                args.fit_vignetting, args.fit_structure, ref_auto, args.fit_auto)
-        values.update(glare_exponent=beta, glare_core_px=core)
+                                args.fit_vignetting, args.fit_structure, ref_auto, args.fit_auto,
+                                args.halo is not None)
+        values.update(glare_exponent=beta, glare_core_px=core, **halo_shape(args.halo))
         print(f"  -> loss {loss:.4f}")
         if best is None or loss < best[2]:
             best = (values, sim, loss, views)
@@ -660,8 +699,9 @@ def main() -> None:
         values, sim, loss = fit(views, ref, lamp0, args.fit_lamp and ambients is not None,
                                 args.fit_gamma, values, args.max_evals // 2,
                                 args.fit_ambient and ambients is not None, args.fit_detail,
-                                args.fit_vignetting, args.fit_structure, ref_auto, args.fit_auto)
-        values.update(glare_exponent=beta, glare_core_px=core)
+                                args.fit_vignetting, args.fit_structure, ref_auto, args.fit_auto,
+                                args.halo is not None)
+        values.update(glare_exponent=beta, glare_core_px=core, **halo_shape(args.halo))
     sim_imgs, auto_imgs = simulate(views, values), simulate(views, values, auto=True)
     sim, sim_auto = measure(sim_imgs, jpeg=True), measure(auto_imgs, jpeg=True)  # the figure's
     table = comparison(ref, sim, ref_auto, sim_auto)

@@ -1,4 +1,5 @@
-"""Where the light falls: luma and dark pixels by distance from the lamp, real against simulated.
+"""Where the light falls: luma and dark pixels by distance from the lamp, and the frame's pixels by
+luma band, real against simulated.
 
 The calibration's global statistics (mean Y, blown out, dark) and its halo rings (out to 128 px)
 say how much light there is, not where. This script extends the rings to the whole frame: for each
@@ -21,6 +22,9 @@ from pathlib import Path
 import numpy as np
 
 RINGS_PX = ((0, 64), (64, 128), (128, 192), (192, 256), (256, 384), (384, 2000))
+# luma bands (0-255 codes, the last open band the blown-out pixels, any channel >= 250): how the
+# frame's pixels divide between dark, the veil's level, the lit mid-tones and the lamp
+BANDS = ((0, 25), (25, 50), (50, 100), (100, 150), (150, 250))
 REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "d435-backlit"
 CONDITIONS = {"default": ("default_options", {}),
               "auto": ("auto_exposure", {"auto_exposure": 1, "auto_white_balance": 1})}
@@ -44,10 +48,20 @@ def ring_profile(img: np.ndarray, rings=RINGS_PX) -> dict[str, list[float]] | No
     return {"median_y": med, "dark": dark, "share": share}
 
 
+def luma_bands(img: np.ndarray, bands=BANDS) -> list[float]:
+    """The fraction of a uint8 (H, W, 3) frame's pixels in each luma band that are not blown out,
+    then the blown-out fraction (any channel >= 250): sums to 1 for the bands (0, 25) ... (150, 250)."""
+    from glowsim.sensor.stats import blown_out, luma
+
+    y, blown = luma(img), blown_out(img)
+    out = [float(((y >= lo) & (y < hi) & ~blown).mean()) for lo, hi in bands]
+    return out + [float(blown.mean())]
+
+
 def summarise(profiles: list[dict[str, list[float]]]) -> dict[str, list[float]]:
-    """Each quantity's median over images, ring by ring (NaN rings skipped)."""
+    """Each quantity's median over images, ring by ring or band by band (NaN entries skipped)."""
     keys = profiles[0].keys()
-    return {k: [float(np.nanmedian([p[k][i] for p in profiles])) for i in range(len(RINGS_PX))]
+    return {k: [float(np.nanmedian([p[k][i] for p in profiles])) for i in range(len(profiles[0][k]))]
             for k in keys}
 
 
@@ -56,9 +70,10 @@ def real_profiles(folder: Path) -> list[dict[str, list[float]]]:
 
     out = []
     for f in sorted(folder.glob("*.jpg")):
-        p = ring_profile(np.asarray(Image.open(f).convert("RGB")))
+        img = np.asarray(Image.open(f).convert("RGB"))
+        p = ring_profile(img)
         if p is not None:
-            out.append(p)
+            out.append(dict(p, bands=luma_bands(img)))
     return out
 
 
@@ -105,10 +120,12 @@ def main(argv: list[str] | None = None) -> None:
             if c == "auto":   # after the auto-exposure and auto white balance converged
                 options = cam.auto_converge(view.prepared, options, seed=seed)
             frame = cam.capture(view.prepared, options, seed=seed).images[0].permute(1, 2, 0).numpy()
-            profile = ring_profile(jpeg_round_trip(frame))
+            frame = jpeg_round_trip(frame)
+            profile = ring_profile(frame)
             if profile is not None:
-                sim[c].append(profile)
-    result = {"rings_px": [list(r) for r in RINGS_PX], "views": len(views),
+                sim[c].append(dict(profile, bands=luma_bands(frame)))
+    result = {"rings_px": [list(r) for r in RINGS_PX], "bands": [list(b) for b in BANDS] + ["blown"],
+              "views": len(views),
               "command": "python " + " ".join([sys.argv[0], *sys.argv[1:]])}
     for c, (folder, _) in CONDITIONS.items():
         real = real_profiles(args.reference / folder)
@@ -124,6 +141,13 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {src:9s} median Y | " + " | ".join(f"{v:5.1f}" for v in s["median_y"]))
             print(f"  {src:9s} dark     | " + " | ".join(f"{v:5.3f}" for v in s["dark"]))
             print(f"  {src:9s} share    | " + " | ".join(f"{v:5.3f}" for v in s["share"]))
+    bands = " | ".join(f"{lo}-{hi}" for lo, hi in BANDS) + " | blown"
+    for c in CONDITIONS:
+        print(f"\n{c}: share of the frame by luma | {bands}")
+        for src in ("real", "simulated"):
+            s = result[c][src]
+            if s is not None:
+                print(f"  {src:9s} | " + " | ".join(f"{v:5.3f}" for v in s["bands"]))
     if args.out:
         write_json_atomic(args.out, result)
     print(json.dumps({"views": len(views)}))

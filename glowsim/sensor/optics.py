@@ -1,5 +1,5 @@
-"""Optics: veiling glare (a point-spread function with a sharp core and a heavy tail, applied by FFT
-convolution) and lens vignetting. Both are linear in the scene radiance and independent of the
+"""Optics: veiling glare (a point-spread function with a sharp core, a heavy tail near it and a wide,
+low halo, applied by FFT convolution) and lens vignetting. Both are linear in the scene radiance and independent of the
 camera options, so `Camera.prepare` applies them once per view.
 
 Shapes: images are (3, H, W) tensors of linear radiance; lengths are in pixels of the image at
@@ -23,6 +23,11 @@ class OpticsConfig:
     glare_core_px: float = 3.0       # r0: radius where the tail turns from flat into a power law
     glare_exponent: float = 2.5      # β: the tail falls as r^-β (ISO 9358 glare spread ~ r^-2..-3)
     glare_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)  # η per raw channel R, G, B, relative
+    # the wide halo: a second glare component with its own share η_h and radius (light scattered
+    # across the frame by the cover window and the lens barrel, rather than near the source)
+    halo_fraction: float = 0.0       # η_h: share of the light in the halo (0: no halo)
+    halo_px: float = 150.0           # r_h: the halo's radius, where it turns into its power law
+    halo_exponent: float = 3.0       # β_h: the halo falls as r^-β_h beyond r_h
     blur_sigma_px: float = 0.5       # σ of the sharp Gaussian core (lens MTF); 0 = a delta
     vignetting: bool = True
     vignetting_exponent: float = 2.0  # relative illumination cos^n θ after lens-shading correction
@@ -34,7 +39,8 @@ def psf_kernel(h: int, w: int, cfg: OpticsConfig, dtype: torch.dtype = torch.flo
     """The PSF of each raw channel sampled on the wrapped (2h, 2w) FFT grid: (3, 2h, 2w), each
     summing to 1.
 
-    PSF_c(r) = (1 − η_c)·N(r; σ) + η_c·T(r) / ΣT,   T(r) = (1 + (r/r0)²)^(−β/2),   η_c = η·tint_c
+    PSF_c(r) = (1 − η_c − η_h,c)·N(r; σ) + η_c·T(r; r0, β) / ΣT + η_h,c·T(r; r_h, β_h) / ΣT_h,
+    T(r; r0, β) = (1 + (r/r0)²)^(−β/2),   η_c = η·tint_c,   η_h,c = η_h·tint_c
 
     Entry [i, j] holds the PSF at offset (i or i − 2h, j or j − 2w), so a circular convolution of
     a zero-padded (2h, 2w) image equals the linear convolution on the (h, w) frame.
@@ -47,14 +53,22 @@ def psf_kernel(h: int, w: int, cfg: OpticsConfig, dtype: torch.dtype = torch.flo
     else:
         core = (r2 == 0).to(dtype)
     core = core / core.sum()
-    if not cfg.glare or cfg.glare_fraction <= 0:
+    if not cfg.glare or (cfg.glare_fraction <= 0 and cfg.halo_fraction <= 0):
         return core.expand(3, -1, -1)
-    r0 = max(cfg.glare_core_px * s, 1e-3)
-    tail = (1.0 + r2 / r0**2) ** (-0.5 * cfg.glare_exponent)
-    tail = tail / tail.sum()
-    eta = torch.tensor([cfg.glare_fraction * t for t in cfg.glare_tint], dtype=dtype).clamp(0, 1)
-    eta = eta.view(3, 1, 1)
-    return (1.0 - eta) * core + eta * tail
+    def part(fraction: float, radius: float, exponent: float) -> tuple[torch.Tensor, torch.Tensor]:
+        r0 = max(radius * s, 1e-3)
+        tail = (1.0 + r2 / r0**2) ** (-0.5 * exponent)
+        eta = torch.tensor([fraction * t for t in cfg.glare_tint], dtype=dtype).clamp(0, 1)
+        return eta.view(3, 1, 1), tail / tail.sum()
+
+    eta, tail = part(cfg.glare_fraction, cfg.glare_core_px, cfg.glare_exponent)
+    if cfg.halo_fraction <= 0:
+        return (1.0 - eta) * core + eta * tail
+    eta_h, halo = part(cfg.halo_fraction, cfg.halo_px, cfg.halo_exponent)
+    if float((eta + eta_h).max()) > 1.0:
+        raise ValueError(f"glare_fraction + halo_fraction (times the tint) is "
+                         f"{float((eta + eta_h).max()):.3g}; the two shares must sum to at most 1")
+    return (1.0 - eta - eta_h) * core + eta * tail + eta_h * halo
 
 
 @lru_cache(maxsize=2)   # ~30 MB each at 640×480

@@ -24,6 +24,9 @@ D435_GLARE_CORE_PX = 10
 D435_GAMMA_REFERENCE = 3
 D435_GLARE_TINT = (1, 1, 1)
 D435_VIGNETTING_EXPONENT = 1.50333
+D435_HALO_FRACTION = 0
+D435_HALO_PX = 150
+D435_HALO_EXPONENT = 3
 # ---- end of calibrated constants
 
 # The auto-exposure's exposure limit (100 µs units). The D435's RGB sensor ships with auto-exposure
@@ -74,7 +77,9 @@ def _d435() -> SensorConfig:
         name="d435",
         optics=OpticsConfig(glare_fraction=D435_GLARE_FRACTION, glare_exponent=D435_GLARE_EXPONENT,
                             glare_core_px=D435_GLARE_CORE_PX, glare_tint=D435_GLARE_TINT,
-                            vignetting_exponent=float(D435_VIGNETTING_EXPONENT)),
+                            vignetting_exponent=float(D435_VIGNETTING_EXPONENT),
+                            halo_fraction=float(D435_HALO_FRACTION), halo_px=float(D435_HALO_PX),
+                            halo_exponent=float(D435_HALO_EXPONENT)),
         pixel=PixelConfig(radiometric_constant=D435_RADIOMETRIC_CONSTANT),
         isp=IspConfig(gamma_reference=D435_GAMMA_REFERENCE),
         auto=AutoConfig(max_exposure=D435_AE_MAX_EXPOSURE),

@@ -52,6 +52,24 @@ def test_simulate_mixes_the_glare_components(cal, tmp_path):
     assert (tmp_path / "f.png").stat().st_size > 0
 
 
+def test_the_wide_halo_mixes_in_only_with_its_share(cal):
+    """Views split with a halo shape carry its convolutions; at η_h = 0 the captures are those of
+    views without it, and with η_h the far field gets the lamp's light."""
+    from glowsim.sensor.synthetic import backlit_hdr
+
+    lit = [backlit_hdr(120, 160, seed=1)]
+    dark = [backlit_hdr(120, 160, seed=1, lamp_radiance=0.0)]
+    plain = cal.split_views(lit, dark, 100.0, [None], beta=3.0, core_px=3.0)
+    wide = cal.split_views(lit, dark, 100.0, [None], beta=3.0, core_px=3.0, halo=(150.0, 3.0))
+    assert plain[0].halo_a is None and wide[0].halo_b is not None
+    c = {"radiometric_constant": 5e4, "glare_fraction": 0.2, "gamma_reference": 3.0, "lamp_radiance": 100.0}
+    assert np.array_equal(cal.simulate(plain, c)[0], cal.simulate(wide, dict(c, halo_fraction=0.0))[0])
+    a = cal.image_stats(cal.simulate(wide, dict(c, halo_fraction=0.0))[0])
+    b = cal.image_stats(cal.simulate(wide, dict(c, halo_fraction=0.2))[0])
+    assert b["frac_dark"] < a["frac_dark"]
+    assert cal.halo_shape((150.0, 3.0)) == {"halo_px": 150.0, "halo_exponent": 3.0}
+
+
 def test_the_script_runs_end_to_end_on_a_stand_in(cal, tmp_path, monkeypatch):
     if not cal.REFERENCE.exists():
         pytest.skip("the reference captures (../shared/reference) are not on this machine")

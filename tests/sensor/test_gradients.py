@@ -36,6 +36,25 @@ def test_optics_psf_and_vignetting():
     assert optics.glare_energy_within(2, cfg, 24, 32, channel=0) < near[1]    # red glares more
 
 
+def test_the_wide_halo_moves_light_far_from_the_source_and_is_off_by_default():
+    """The second glare component: at η_h = 0 the PSF is the one-tail PSF to the bit; with it, the
+    same total light, less of it within the tail's reach and more far out; shares over 1 refused."""
+    base = optics.OpticsConfig(glare_fraction=0.2, glare_core_px=10.0, glare_exponent=3.0)
+    k0 = optics.psf_kernel(48, 64, base)
+    assert torch.equal(k0, optics.psf_kernel(48, 64, dataclasses.replace(base, halo_px=40.0)))
+    wide = dataclasses.replace(base, glare_fraction=0.1, halo_fraction=0.1, halo_px=150.0)
+    k1 = optics.psf_kernel(48, 64, wide)
+    assert torch.allclose(k1.sum((1, 2)), torch.ones(3, dtype=DT))
+    # at the reference width (lengths are px at 640): the same 20 % of glare, half of it wide
+    e = {c: [optics.glare_energy_within(r, cfg, 480, 640) for r in (10, 40, 100)]
+         for c, cfg in (("one", base), ("two", wide))}
+    assert e["two"][1] - e["two"][0] < e["one"][1] - e["one"][0]     # less in the 10–40 px rim
+    assert 1 - e["two"][2] > 1 - e["one"][2] + 0.02                  # more beyond 100 px
+    assert gradcheck(lambda x: optics.optics_forward(x, wide), (rand(3, 6, 8, lo=0.1),))
+    with pytest.raises(ValueError, match="at most 1"):
+        optics.psf_kernel(6, 8, dataclasses.replace(base, glare_fraction=0.7, halo_fraction=0.4))
+
+
 def test_pixel_stage_without_rounding():
     cfg = pixel.PixelConfig(adc_quantization=False, full_well=False)
     phi = torch.rand(4, 5, 6, generator=g, dtype=DT) * 2e4 + 1e3

@@ -31,6 +31,17 @@ def test_rings_measure_the_falloff(falloff):
     assert sum(p["share"]) == pytest.approx(1 - (np.pi * 20 ** 2 + 1) / (480 * 640), abs=2e-3)
 
 
+def test_luma_bands_divide_the_frame(falloff):
+    img = _lamp_frame(0.5)
+    b = falloff.luma_bands(img)
+    assert len(b) == len(falloff.BANDS) + 1 and sum(b) == pytest.approx(1.0)
+    assert b[-1] == pytest.approx((np.pi * 20 ** 2) / (480 * 640), rel=0.05)   # the white disc
+    # luma 200 - 0.5 (d - 20): 150-250 for d in (20, 120], the nearest band to the lamp
+    d = np.hypot(*np.mgrid[:480, :640] - np.array([240, 200])[:, None, None])
+    assert b[4] == pytest.approx(((d > 20) & (d < 120)).mean(), abs=0.01)
+    assert falloff.luma_bands(np.full((8, 8, 3), 30, np.uint8)) == [0, 1, 0, 0, 0, 0]
+
+
 def test_no_lamp_no_profile(falloff):
     assert falloff.ring_profile(np.full((48, 64, 3), 100, np.uint8)) is None
 
