@@ -64,7 +64,7 @@ def test_never_the_benchmark_lamp_or_table(members):
 
 def test_the_benchmark_scene_is_severe_by_the_rule():
     """The rule's number applied to the benchmark scene's own defaults (its lamp radiance and
-    ambient, read from the file): ~1.2e3 since the scene's light was calibrated with the table
+    ambient, read from the file): ~1.1e3 since the scene's light was calibrated with the table
     lit, an order of magnitude above the threshold (docs/perception.md)."""
     text = (REPO / "scenes" / "tabletop_backlit.xml").read_text()
     lamp = tuple(float(v) for v in re.search(r'name="lamp_radiance" value="([^"]+)"', text).group(1).split(","))
