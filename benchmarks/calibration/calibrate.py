@@ -130,18 +130,20 @@ def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0
     for i, hdr in enumerate(hdrs):
         amb = ambients[i] if ambients is not None else hdr
         lamp = (hdr - amb) / lamp0 if ambients is not None else np.zeros_like(hdr)
-        parts = []
-        for x in (amb, np.clip(lamp, 0.0, None)):
-            raw = torch.einsum("ij,jhw->ihw", cam, torch.from_numpy(np.ascontiguousarray(x)).permute(2, 0, 1))
-            raw = raw.clamp_min(0.0)
-            parts += [apply_psf(raw, core_cfg), apply_psf(raw, tail_cfg)]
-            if halo_cfg is not None:
-                parts.append(apply_psf(raw, halo_cfg))
-        if halo_cfg is None:
-            views.append(View(parts[0], parts[1], parts[2], parts[3], focal[i]))
-        else:
-            views.append(View(parts[0], parts[1], parts[3], parts[4], focal[i], parts[2], parts[5]))
+        (core_a, tail_a, halo_a), (core_b, tail_b, halo_b) = (
+            _convolved(x, cam, core_cfg, tail_cfg, halo_cfg) for x in (amb, np.clip(lamp, 0.0, None)))
+        views.append(View(core_a, tail_a, core_b, tail_b, focal[i], halo_a, halo_b))
     return views
+
+
+def _convolved(x: np.ndarray, cam: torch.Tensor, core_cfg, tail_cfg, halo_cfg
+               ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    """One part of a view (linear sRGB, H×W×3) in camera raw, convolved with the core, the tail
+    and (where given) the halo."""
+    raw = torch.einsum("ij,jhw->ihw", cam, torch.from_numpy(np.ascontiguousarray(x)).permute(2, 0, 1))
+    raw = raw.clamp_min(0.0)
+    return (apply_psf(raw, core_cfg), apply_psf(raw, tail_cfg),
+            None if halo_cfg is None else apply_psf(raw, halo_cfg))
 
 
 def halo_shape(halo: tuple[float, float] | None) -> dict[str, float]:
@@ -227,7 +229,7 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
         detail_weight: float = 0.0, fit_vignetting: bool = False,
         structure_weight: float = 0.0, ref_auto: dict | None = None, auto_weight: float = 0.0,
         fit_halo: bool = False) -> tuple[dict[str, float], dict[str, float], float]:
-    """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale][, n]); returns
+    """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale][, n][, η_h]); returns
     constants, statistics, loss. With ``auto_weight`` the auto condition's statistics against
     ``ref_auto`` enter the loss too (the same terms, times that weight): the camera's own
     auto-exposure sees where the light falls as the default options cannot."""
@@ -610,6 +612,9 @@ def main() -> None:
     ap.add_argument("--core-px", type=float, nargs="+", default=None,
                     help=f"glare core radii to try, px at 640 wide (default: {CORES})")
     args = ap.parse_args()
+    if args.halo is not None and min(args.halo) <= 0:
+        sys.exit(f"calibrate: --halo {args.halo[0]:g} {args.halo[1]:g}: the halo's radius and "
+                 "exponent must both be positive (e.g. --halo 150 3)")
     torch.manual_seed(0)
     t0 = time.perf_counter()
 

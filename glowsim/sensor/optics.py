@@ -1,6 +1,6 @@
-"""Optics: veiling glare (a point-spread function with a sharp core, a heavy tail near it and a wide,
-low halo, applied by FFT convolution) and lens vignetting. Both are linear in the scene radiance and independent of the
-camera options, so `Camera.prepare` applies them once per view.
+"""Optics: veiling glare (a point-spread function with a sharp core, a heavy tail near it and a
+wide, low halo, applied by FFT convolution) and lens vignetting. Both are linear in the scene
+radiance and independent of the camera options, so `Camera.prepare` applies them once per view.
 
 Shapes: images are (3, H, W) tensors of linear radiance; lengths are in pixels of the image at
 hand, scaled from the 640-pixel-wide reference by `width / reference_width` so the PSF has the
@@ -55,6 +55,7 @@ def psf_kernel(h: int, w: int, cfg: OpticsConfig, dtype: torch.dtype = torch.flo
     core = core / core.sum()
     if not cfg.glare or (cfg.glare_fraction <= 0 and cfg.halo_fraction <= 0):
         return core.expand(3, -1, -1)
+
     def part(fraction: float, radius: float, exponent: float) -> tuple[torch.Tensor, torch.Tensor]:
         r0 = max(radius * s, 1e-3)
         tail = (1.0 + r2 / r0**2) ** (-0.5 * exponent)

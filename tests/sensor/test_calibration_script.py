@@ -70,6 +70,15 @@ def test_the_wide_halo_mixes_in_only_with_its_share(cal):
     assert cal.halo_shape((150.0, 3.0)) == {"halo_px": 150.0, "halo_exponent": 3.0}
 
 
+def test_a_bad_halo_shape_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch):
+    out = tmp_path / "r.json"
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--halo", "0", "3",
+                                     "--out", str(out), "--figure", str(tmp_path / "f.png")])
+    with pytest.raises(SystemExit, match=r"^calibrate: --halo 0 3: the halo's radius and exponent"):
+        cal.main()
+    assert not out.exists() and not (tmp_path / "f.png").exists()
+
+
 def test_the_script_runs_end_to_end_on_a_stand_in(cal, tmp_path, monkeypatch):
     if not cal.REFERENCE.exists():
         pytest.skip("the reference captures (../shared/reference) are not on this machine")
