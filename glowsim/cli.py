@@ -227,8 +227,12 @@ def data() -> None:
 @click.option("--images", type=int, required=True, help="number of images (train + val)")
 @click.option("--seed", type=int, default=0, show_default=True, help="root seed of scenes, views and captures")
 @click.option("--views-per-scene", type=int, default=8, show_default=True, help="views rendered per family member")
-@click.option("--spp", type=int, default=16, show_default=True, help="samples per pixel at 640x480")
-@click.option("--resolution", default="320x240", show_default=True, help="stored WIDTHxHEIGHT (captures are made at twice this)")
+@click.option("--spp", type=int, default=16, show_default=True, help="samples per pixel of the renders")
+@click.option("--resolution", default="320x240", show_default=True,
+              help="stored WIDTHxHEIGHT (rendered and captured at --render-resolution, then area-reduced)")
+@click.option("--render-resolution", "render_resolution", default=None,
+              help="WIDTHxHEIGHT of the renders and captures, an integer multiple of --resolution "
+                   "[default: twice --resolution]; equal to it stores the captures as they are")
 @click.option("--val-fraction", type=float, default=0.1, show_default=True, help="fraction of scenes held out")
 @click.option("--jobs", type=int, default=1, show_default=True, help="worker processes (one thread each)")
 @click.option("--family-variant", default="train", show_default=True,
@@ -246,13 +250,13 @@ def data() -> None:
                    "(exposed for the objects' pixels); default objects for --family-variant lamp, "
                    "else frame")
 def data_make(out: Path, images: int, seed: int, views_per_scene: int, spp: int, resolution: str,
-              val_fraction: float, jobs: int, family_variant: str, radius: str, elevation: str,
-              gain_trade: float, metering: str | None) -> None:
+              render_resolution: str | None, val_fraction: float, jobs: int, family_variant: str,
+              radius: str, elevation: str, gain_trade: float, metering: str | None) -> None:
     """Render and capture family scenes: 8-bit PNGs and COCO train/val annotations in OUT."""
     from glowsim.perception.commands import data_make_command
 
     data_make_command(out, images, seed, views_per_scene, spp, resolution, val_fraction, jobs,
-                      family_variant, metering, radius, elevation, gain_trade)
+                      family_variant, metering, radius, elevation, gain_trade, render_resolution)
 
 
 # ---------------------------------------------------------------------------- train (perception)
@@ -286,15 +290,21 @@ def _train_options(f):
               help="start from these detector weights (fine-tune) instead of a fresh model")
 @click.option("--photometric", type=click.Choice(["none", "yolov4"]), default="none", show_default=True,
               help="photometric augmentation: yolov4 = YOLOv4's hue/saturation/exposure jitter and blur")
+@click.option("--input-size", "input_size", default=None,
+              help="the network's working WIDTHxHEIGHT [default: 320x240]; the data set's images "
+                   "must be at least as large")
 def train_detector_cmd(data_dir: Path, out: Path | None, seed: int, tiny: bool, device: str,
                        threads: int | None, epochs: int, batch_size: int, lr: float,
-                       also_train: tuple[Path, ...], init: Path | None, photometric: str) -> None:
+                       also_train: tuple[Path, ...], init: Path | None, photometric: str,
+                       input_size: str | None) -> None:
     """Train the CenterNet-style detector; report pycocotools mAP on the validation split."""
     from glowsim.perception.commands import train_detector_command
+    from glowsim.scene.views import parse_resolution
 
     train_detector_command(data_dir, out, epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
                            tiny=tiny, device=device, threads=threads,
-                           also_train=tuple(also_train), init=init, photometric=photometric)
+                           also_train=tuple(also_train), init=init, photometric=photometric,
+                           input_size=None if input_size is None else parse_resolution(input_size))
 
 
 @train.command("flow", short_help="Train the flow on detector features; report log p.",

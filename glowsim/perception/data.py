@@ -458,8 +458,14 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                  progress: bool = True, jobs: int = 1, family_variant: str = "train",
                  metering: str | None = None, radius: tuple[float, float] = (0.35, 0.60),
                  elevation: tuple[float, float] = (40.0, 85.0),
-                 gain_trade: float = 0.0) -> dict[str, Any]:
+                 gain_trade: float = 0.0,
+                 render_resolution: tuple[int, int] | None = None) -> dict[str, Any]:
     """Render and capture the in-distribution data set into `out`; returns dataset.json's content.
+
+    The scenes are rendered and captured at `render_resolution` (default twice `resolution`, so
+    640×480 as the benchmark's frames for the default 320×240) and area-reduced to `resolution`;
+    `render_resolution == resolution` stores the captures unreduced (a 640×480 set serves a
+    detector of either input size: its training reduces a larger image by the same area mean).
 
     `jobs` > 1 makes scenes in that many worker processes (one thread each): rendering a family
     member at low spp and the sensor's per-image work each keep about one core busy, so two
@@ -475,7 +481,8 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                         f"choose one of {', '.join(VARIANTS)}")
     cfg = DataConfig(images=images, seed=seed, views_per_scene=views_per_scene, spp=spp,
                      resolution=tuple(resolution), val_fraction=val_fraction,
-                     render_resolution=(2 * resolution[0], 2 * resolution[1]),
+                     render_resolution=tuple(render_resolution) if render_resolution is not None
+                     else (2 * resolution[0], 2 * resolution[1]),
                      family_variant=family_variant,
                      metering=metering or ("objects" if family_variant == "lamp" else "frame"),
                      radius=tuple(float(x) for x in radius),
@@ -511,6 +518,8 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
             "command": (f"glowsim data make --out {out} --images {images} --seed {seed} "
                         f"--views-per-scene {views_per_scene} --spp {spp} "
                         f"--resolution {resolution[0]}x{resolution[1]} --val-fraction {val_fraction}"
+                        + (f" --render-resolution {cfg.render_resolution[0]}x{cfg.render_resolution[1]}"
+                           if cfg.render_resolution != (2 * resolution[0], 2 * resolution[1]) else "")
                         + (f" --family-variant {family_variant}" if family_variant != "train" else "")
                         + (f" --metering {metering}" if metering else "")
                         + (f" --radius {cfg.radius[0]:g},{cfg.radius[1]:g}"

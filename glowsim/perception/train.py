@@ -252,9 +252,14 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
                    batch_size: int = 16, lr: float = 2e-3, seed: int = 0, tiny: bool = False,
                    device: str = "cpu", threads: int | None = None, eval_every: int = 5,
                    also_train: tuple[Path, ...] = (), init: Path | None = None,
-                   photometric: str = "none", log: Log = print) -> dict[str, Any]:
+                   photometric: str = "none", input_size: tuple[int, int] | None = None,
+                   log: Log = print) -> dict[str, Any]:
     """Train the detector on `data_dir`; write detector.pt and its manifest entry to `out_dir`
     (default assets/models). Returns the manifest entry.
+
+    `input_size`: the network's working (width, height), default DetectorConfig's 320×240; the
+    stored images must be at least that large and of its aspect ratio (larger ones are reduced by
+    the area mean, as the detector reduces a frame at run time).
 
     `also_train`: more data sets whose *training* splits are added (the validation split, and so
     the reported mAP, stays `data_dir`'s). `init`: detector weights to start from (fine-tuning;
@@ -275,13 +280,15 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
     tc = DetectorTraining(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, eval_every=eval_every,
                           photometric=photometric, warmup_iters=min(300, max(1, epochs * len(train) // batch_size // 10)))
     seed_torch_global(seed)
-    cfg = DetectorConfig()
+    cfg = DetectorConfig() if input_size is None else DetectorConfig(input_size=tuple(input_size))
+    _check_input_size(cfg.input_size, train + val, data_dir)
     model = CenterNetDetector(cfg)
     if init is not None:
         from glowsim.perception.weights import load_detector
 
         start = load_detector(Path(init))
-        if start.config.to_dict() != cfg.to_dict():
+        # the network is fully convolutional: weights of another input size are a valid start
+        if {**start.config.to_dict(), "input_size": None} != {**cfg.to_dict(), "input_size": None}:
             raise UserError(f"--init {init}: its configuration differs from this detector's",
                             "fine-tune from weights made by this version of glowsim")
         model.load_state_dict(start.state_dict())
@@ -331,12 +338,28 @@ def train_detector(data_dir: Path, out_dir: Path | None = None, *, epochs: int =
                + "".join(f" --also-train {d}" for d in also_train)
                + (f" --init {init}" if init is not None else "")
                + (f" --photometric {photometric}" if photometric != "none" else "")
+               + (f" --input-size {cfg.input_size[0]}x{cfg.input_size[1]}"
+                  if cfg.input_size != DetectorConfig().input_size else "")
                + (f" --out {out_dir}" if out_dir is not None else ""))
     entry = {"command": command, "config": cfg.to_dict(), "training": {**tc.__dict__, "device": device,
              "train_images": len(train), "val_images": len(val), "seconds": round(time.time() - t0, 1),
              "history": history, "init": None if init is None else _init_record(Path(init))},
              "data": data, "also_train": extra, "metrics": best[1]}
     return save_weights(out / DEFAULT_FILES["detector"], "detector", cfg.to_dict(), best[2], entry)
+
+
+def _check_input_size(size: tuple[int, int], samples: list[Sample], data_dir: Path) -> None:
+    """A one-line error for an input size the data set cannot feed: larger than its images, or
+    of another aspect ratio."""
+    w, h = size
+    if w < 32 or h < 32 or w % STRIDE or h % STRIDE:
+        raise UserError(f"--input-size {w}x{h}: each side must be a multiple of {STRIDE}, at least 32",
+                        "write e.g. --input-size 640x480")
+    for s in samples:
+        if s.width < w or s.height < h or s.width * h != s.height * w:
+            raise UserError(f"--input-size {w}x{h} does not fit {data_dir}'s {s.width}x{s.height} images",
+                            f"make the data set at that size (glowsim data make --resolution {w}x{h} "
+                            f"--render-resolution {w}x{h}) or choose a smaller input size")
 
 
 def _training_split(data_dir: Path, also_train: tuple[Path, ...], limit: int | None

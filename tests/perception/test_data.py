@@ -249,3 +249,19 @@ def test_image_writer_is_atomic_with_a_unique_temporary_name(tmp_path):
     assert np.array_equal(imageio.read_png(dest), arr)
     with pytest.raises(ValueError, match="uint8 or uint16"):
         dataset.write_png(dest, arr.astype(np.float32))
+
+
+def test_render_resolution_equal_to_the_stored_one_keeps_the_captures(fakes, tmp_path):
+    """--render-resolution: the scenes are rendered at it and the boxes scaled to the stored size;
+    equal to the stored size, nothing is reduced (a 640x480 set for a detector of either size)."""
+    info = _make(tmp_path, resolution=(64, 48), render_resolution=(64, 48))
+    assert fakes.last[2] == (64, 48)
+    assert info["config"]["render_resolution"] == [64, 48]
+    assert "--render-resolution 64x48" in info["command"]
+    train, _ = load_split(tmp_path, "train")
+    assert (train[0].width, train[0].height) == (64, 48)
+    assert np.allclose(train[0].boxes[0], [100, 60, 180, 100])     # not halved
+    default = _make(tmp_path / "default", resolution=(64, 48))
+    assert fakes.last[2] == (128, 96) and "--render-resolution" not in default["command"]
+    with pytest.raises(UserError, match="integer multiple"):
+        _make(tmp_path / "bad", resolution=(64, 48), render_resolution=(100, 48))

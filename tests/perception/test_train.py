@@ -147,3 +147,28 @@ def test_flow_with_another_training_set(synthetic, tmp_path):
     load_flow(models / "flow.pt", models / "detector.pt")
     assert main(["train", "flow", "--data", str(synthetic), "--tiny", "--out", str(models),
                  "--also-train", str(tmp_path / "missing")]) == 2
+
+
+def test_input_size_is_stored_with_the_weights(tmp_path, capsys):
+    """--input-size: the manifest's configuration and the command carry it, the loaded detector
+    works at it; 320x240 weights are a valid start for it (fully convolutional), and a size the
+    data set's images cannot feed is a one-line error."""
+    big = tmp_path / "big"
+    write_synthetic_dataset(big, images=12, seed=1, size=(128, 96))
+    small, wide = tmp_path / "small", tmp_path / "wide"
+    assert main(["train", "detector", "--data", str(big), "--tiny", "--out", str(small),
+                 "--input-size", "64x48"]) == 0
+    assert main(["train", "detector", "--data", str(big), "--tiny", "--out", str(wide),
+                 "--input-size", "128x96", "--init", str(small / "detector.pt")]) == 0
+    man = json.loads((wide / "manifest.json").read_text())["files"]["detector.pt"]
+    assert man["config"]["input_size"] == [128, 96] and "--input-size 128x96" in man["command"]
+    det = load_detector(wide / "detector.pt")
+    assert det.config.input_size == (128, 96)
+    capsys.readouterr()
+    assert main(["train", "detector", "--data", str(big), "--tiny", "--out", str(tmp_path / "x"),
+                 "--input-size", "256x192"]) == 2
+    err = capsys.readouterr().err
+    assert "does not fit" in err and "--render-resolution 256x192" in err and "Traceback" not in err
+    assert main(["train", "detector", "--data", str(big), "--tiny", "--out", str(tmp_path / "x"),
+                 "--input-size", "65x48"]) == 2
+    assert "multiple of" in capsys.readouterr().err
