@@ -249,14 +249,18 @@ def data() -> None:
               help="exposure of the captures: frame (the camera's auto-exposure) or objects "
                    "(exposed for the objects' pixels); default objects for --family-variant lamp, "
                    "else frame")
+@click.option("--denoise/--no-denoise", default=True, show_default=True,
+              help="denoise each render (OIDN, albedo + normal) as the benchmark's renders are")
 def data_make(out: Path, images: int, seed: int, views_per_scene: int, spp: int, resolution: str,
               render_resolution: str | None, val_fraction: float, jobs: int, family_variant: str,
-              radius: str, elevation: str, gain_trade: float, metering: str | None) -> None:
+              radius: str, elevation: str, gain_trade: float, metering: str | None,
+              denoise: bool) -> None:
     """Render and capture family scenes: 8-bit PNGs and COCO train/val annotations in OUT."""
     from glowsim.perception.commands import data_make_command
 
     data_make_command(out, images, seed, views_per_scene, spp, resolution, val_fraction, jobs,
-                      family_variant, metering, radius, elevation, gain_trade, render_resolution)
+                      family_variant, metering, radius, elevation, gain_trade, render_resolution,
+                      denoise)
 
 
 # ---------------------------------------------------------------------------- train (perception)

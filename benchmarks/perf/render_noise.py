@@ -1,6 +1,9 @@
 """The renderer's own noise floor, in 8-bit code values, with and without denoising.
 
     python benchmarks/perf/render_noise.py [--views 4] [--configs ci,paper] [--json out.json]
+    # the training data's renders (4 spp, max depth 6) of a family member, at the paper's views
+    python benchmarks/perf/render_noise.py --configs paper --views 2 --spp 4 --max-depth 6 \
+        --scene MEMBER.xml --reference-spp 0
 
 Per protocol (`ci`: 320x240 at 16 spp, `paper`: 640x480 at 32 spp; the protocols' own views,
 scene, spp and max depth), each of the first `--views` views is rendered twice, with two
@@ -137,7 +140,8 @@ CONDITIONS = (("d435-quiet", "d435", QUIET, None), ("ideal", "ideal", {}, None),
               ("ideal-1500", "ideal", {}, EDGE_EXPOSURE))
 
 
-def run_config(name: str, n_views: int, scene_arg: str | None, reference_spp: int) -> dict:
+def run_config(name: str, n_views: int, scene_arg: str | None, reference_spp: int,
+               spp: int | None = None, max_depth: int | None = None) -> dict:
     from glowsim.bench.protocol import load_protocol
     from glowsim.bench.renders import protocol_poses
     from glowsim.scene.denoise import denoise_hdr
@@ -153,7 +157,8 @@ def run_config(name: str, n_views: int, scene_arg: str | None, reference_spp: in
     scene = Path(scene_arg) if scene_arg else proto.scene_paths()[0]
     poses = protocol_poses(proto)[:n_views]
     run_seeds = (proto.seed("render"), proto.seed("render") + 1)
-    settings = RenderSettings(spp=r.spp, resolution=tuple(r.resolution), max_depth=r.max_depth)
+    settings = RenderSettings(spp=spp or r.spp, resolution=tuple(r.resolution),
+                              max_depth=max_depth or r.max_depth)
     rend = Renderer(scene, settings)
     cams = {c: (Camera(preset(p).replace(**ch)),
                 CameraParams.default() if e is None else CameraParams.default().replace(exposure=e))
@@ -221,7 +226,8 @@ def run_config(name: str, n_views: int, scene_arg: str | None, reference_spp: in
               f"{row['denoised'][i]['edges']:.4f}"
               + (f" (ref {row['reference']['edges']:.4f})" if ref is not None else "")
               + f"; denoise {med(row['denoise_s']):.2f} s", flush=True)
-    summary: dict = {"resolution": list(r.resolution), "spp": r.spp,
+    summary: dict = {"resolution": list(r.resolution), "spp": settings.spp,
+                     "max_depth": settings.max_depth, "scene": str(scene),
                      "views": [p.index for p in poses], "reference_spp": reference_spp,
                      **{k: med(t for x in rows for t in x[k])
                         for k in ("rgb_s", "aux_s", "denoise_s")}}
@@ -279,11 +285,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default=None, help="another scene than the protocols'")
     ap.add_argument("--reference-spp", type=int, default=256,
                     help="spp of a reference render per view for `edges` and the RMSE (0: none)")
+    ap.add_argument("--spp", type=int, default=None, help="instead of the protocols' spp (e.g. 4: "
+                    "the training data's renders)")
+    ap.add_argument("--max-depth", type=int, default=None, help="instead of the protocols' max depth")
     ap.add_argument("--json", default=None, help="write the figures here too")
     args = ap.parse_args(argv)
     out = {}
     for name in [c for c in args.configs.split(",") if c]:
-        out[name] = run_config(name, args.views, args.scene, args.reference_spp)
+        out[name] = run_config(name, args.views, args.scene, args.reference_spp, args.spp,
+                               args.max_depth)
     print_tables(out)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))

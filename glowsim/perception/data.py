@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import time
 from collections import Counter
@@ -97,6 +98,10 @@ class DataConfig:
     #: Probability that a capture trades exposure for analog gain (same brightness, the noise of
     #: a random gain: `trade_gain`).
     gain_trade: float = 0.0
+    #: Denoise each render (OIDN with albedo and normal, as the benchmark's renders are:
+    #: glowsim.scene.render.RenderSettings.denoise) before the camera sees it. Off in the data sets
+    #: made before it; `make_dataset` turns it on.
+    denoise: bool = False
 
     def validate(self) -> None:
         if self.images < 2:
@@ -124,7 +129,8 @@ class DataConfig:
         d = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
         # defaults added later are left out, so that data sets made before them still match
         for key, default in (("metering", "frame"), ("radius", [0.35, 0.60]),
-                             ("elevation", [40.0, 85.0]), ("gain_trade", 0.0)):
+                             ("elevation", [40.0, 85.0]), ("gain_trade", 0.0),
+                             ("denoise", False)):
             if d[key] == default:
                 del d[key]
         # the white-balance errors change every capture: a folder made before them (with
@@ -316,7 +322,7 @@ def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: Capt
         render_scene(xml, work / "render", views=n_views, seed=scene_seed, spp=cfg.spp,
                      resolution=cfg.render_resolution, max_depth=cfg.max_depth,
                      radius=tuple(cfg.radius), elevation_deg=tuple(cfg.elevation),
-                     progress=False)   # through the shared render cache: a re-run re-captures only
+                     denoise=cfg.denoise, progress=False)   # through the shared render cache: a re-run re-captures only
         views = load_render(work / "render")
         cat_ids = {n: k + 1 for k, n in enumerate(DEFAULT_CLASSES)}
         s = 1.0 / capturer.k
@@ -378,8 +384,12 @@ def _views_of(cfg: DataConfig, i: int) -> int:
 
 
 def _scene_jobs(out: Path, cfg: DataConfig, val: set[int], indices: list[int],
-                threads: int | None, bar: tqdm | None) -> None:
-    """Make the scenes `indices` that have no part file yet (in this process or a worker)."""
+                threads: int | None, bar: tqdm | None, parent: int | None = None) -> None:
+    """Make the scenes `indices` that have no part file yet (in this process or a worker).
+
+    `parent`: the pid of the process that started this worker; when it is gone (killed: a
+    SIGTERM skips the pool's shutdown), the worker stops before its next scene instead of
+    rendering on as an orphan. Finished scenes are kept (parts/), so a rerun resumes."""
     if threads is not None:   # a worker sharing the cores with others: one thread each
         torch.set_num_threads(threads)
         try:
@@ -391,6 +401,8 @@ def _scene_jobs(out: Path, cfg: DataConfig, val: set[int], indices: list[int],
     parts = out / "parts"
     null = bar if bar is not None else tqdm(disable=True)
     for i in indices:
+        if parent is not None and os.getppid() != parent:
+            return
         records = _make_scene(i, _views_of(cfg, i), cfg, out, capturer, val, null)
         write_json_atomic(parts / f"scene_{i:05d}.json", seal({"records": records}))
 
@@ -442,7 +454,8 @@ def _run_parallel(out: Path, cfg: DataConfig, val: set[int], todo: list[int], jo
 
     poll()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context(MP_CONTEXT)) as ex:
-        futs = [ex.submit(_scene_jobs, out, cfg, val, todo[w::jobs], 1, None) for w in range(jobs)]
+        futs = [ex.submit(_scene_jobs, out, cfg, val, todo[w::jobs], 1, None, os.getpid())
+                for w in range(jobs)]
         pending = set(futs)
         while pending:
             _, pending = wait(pending, timeout=2.0, return_when=FIRST_EXCEPTION)
@@ -459,13 +472,17 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                  metering: str | None = None, radius: tuple[float, float] = (0.35, 0.60),
                  elevation: tuple[float, float] = (40.0, 85.0),
                  gain_trade: float = 0.0,
-                 render_resolution: tuple[int, int] | None = None) -> dict[str, Any]:
+                 render_resolution: tuple[int, int] | None = None,
+                 denoise: bool = True) -> dict[str, Any]:
     """Render and capture the in-distribution data set into `out`; returns dataset.json's content.
 
     The scenes are rendered and captured at `render_resolution` (default twice `resolution`, so
     640×480 as the benchmark's frames for the default 320×240) and area-reduced to `resolution`;
     `render_resolution == resolution` stores the captures unreduced (a 640×480 set serves a
     detector of either input size: its training reduces a larger image by the same area mean).
+    `denoise` (default on): each render is denoised as the benchmark's are, so that the training
+    frames carry the camera's noise and not the path tracer's (at 4 spp its speckle is several
+    times the sensor's; docs/perception.md).
 
     `jobs` > 1 makes scenes in that many worker processes (one thread each): rendering a family
     member at low spp and the sensor's per-image work each keep about one core busy, so two
@@ -486,7 +503,8 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                      family_variant=family_variant,
                      metering=metering or ("objects" if family_variant == "lamp" else "frame"),
                      radius=tuple(float(x) for x in radius),
-                     elevation=tuple(float(x) for x in elevation), gain_trade=float(gain_trade))
+                     elevation=tuple(float(x) for x in elevation), gain_trade=float(gain_trade),
+                     denoise=bool(denoise))
     cfg.validate()
     out = ensure_writable_dir(Path(out))
     cfg_path = out / "config.json"
@@ -525,7 +543,8 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                         + (f" --radius {cfg.radius[0]:g},{cfg.radius[1]:g}"
                            f" --elevation {cfg.elevation[0]:g},{cfg.elevation[1]:g}"
                            if {"radius", "elevation"} & cfg.to_dict().keys() else "")
-                        + (f" --gain-trade {cfg.gain_trade:g}" if cfg.gain_trade else "")),
+                        + (f" --gain-trade {cfg.gain_trade:g}" if cfg.gain_trade else "")
+                        + ("" if cfg.denoise else " --no-denoise")),
             "perturbations": [list(p) for p in PERTURBATIONS],
             "white_balance_error": cfg.to_dict()["white_balance_error"],
             "lighting": lighting_counts(records),

@@ -265,3 +265,36 @@ def test_render_resolution_equal_to_the_stored_one_keeps_the_captures(fakes, tmp
     assert fakes.last[2] == (128, 96) and "--render-resolution" not in default["command"]
     with pytest.raises(UserError, match="integer multiple"):
         _make(tmp_path / "bad", resolution=(64, 48), render_resolution=(100, 48))
+
+
+def test_renders_are_denoised_unless_asked_not_to(fakes, monkeypatch, tmp_path):
+    """The training renders are denoised as the benchmark's are (the render call carries it, the
+    config and the command record it); --no-denoise is a data set of its own, and a folder made
+    before the option (no such key) still resumes as one made without it."""
+    import glowsim.scene.render as sr
+
+    seen = []
+    real = fakes.render_scene
+    monkeypatch.setattr(sr, "render_scene", lambda *a, **kw: (seen.append(kw["denoise"]), real(*a, **kw))[1])
+    on = _make(tmp_path / "on")
+    assert seen and all(seen) and on["config"]["denoise"] is True
+    assert "--no-denoise" not in on["command"]
+    seen.clear()
+    off = _make(tmp_path / "off", denoise=False)
+    assert seen and not any(seen) and "--no-denoise" in off["command"]
+    assert "denoise" not in off["config"]           # as the folders made before the option
+    with pytest.raises(UserError, match="other settings"):
+        _make(tmp_path / "off")               # the default (denoised) is another data set
+
+
+def test_a_worker_whose_parent_is_gone_stops_before_its_next_scene(fakes, tmp_path):
+    """A worker of `--jobs N` is told its parent's pid: once the parent is gone (a SIGTERM skips
+    the pool's shutdown) it makes no further scene, where it used to render on as an orphan."""
+    import os
+
+    cfg = D.DataConfig(images=6, seed=5, views_per_scene=3, resolution=(32, 24))
+    (tmp_path / "parts").mkdir()
+    D._scene_jobs(tmp_path, cfg, set(), [0, 1], None, None, parent=os.getpid() + 10 ** 6)
+    assert fakes.renders == [] and not list((tmp_path / "parts").iterdir())
+    D._scene_jobs(tmp_path, cfg, set(), [0], None, None, parent=os.getppid())
+    assert len(fakes.renders) == 1 and (tmp_path / "parts" / "scene_00000.json").exists()
