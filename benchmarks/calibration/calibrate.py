@@ -48,7 +48,7 @@ from glowsim.sensor.camera import Camera  # noqa: E402
 from glowsim.sensor.optics import apply_psf, relative_illumination  # noqa: E402
 from glowsim.sensor.params import CameraParams  # noqa: E402
 from glowsim.sensor.presets import preset  # noqa: E402
-from glowsim.sensor.stats import (HALO_RINGS_PX, image_stats, jpeg_round_trip,  # noqa: E402
+from glowsim.sensor.stats import (HALO_RINGS_PX, blown_axes, image_stats, jpeg_round_trip,  # noqa: E402
                                   structure_stats, summarise, summarise_halo,
                                   summarise_structure)
 
@@ -196,6 +196,10 @@ def measure(imgs: list[np.ndarray], jpeg: bool = False) -> dict:
     before measuring the structure (simulated frames)."""
     out = summarise([image_stats(im) for im in imgs])
     out["halo"] = halo_of(imgs)
+    axes = [a for a in (blown_axes(im) for im in imgs) if a is not None]
+    out["lamp_length"], out["lamp_width"] = ((float(np.median([a[0] for a in axes])),
+                                              float(np.median([a[1] for a in axes])))
+                                             if axes else (float("nan"), float("nan")))
     out.update(summarise_structure(jpeg_round_trip(im) if jpeg else im for im in imgs))
     return out
 
@@ -470,12 +474,13 @@ TOLERANCE = {"detail": ("rel", 0.20), "mean_y": ("rel", 0.20), "frac_clipped": (
              "frac_dark_outer": ("rel", 0.20),
              "red_green": ("abs", 0.10), "blue_green": ("abs", 0.10), "halo": ("rel", 0.20),
              "edges": ("rel", 0.30), "noise": ("rel", 0.30), "far_p50": ("rel", 0.30),
-             "far_p90": ("rel", 0.30), "lamp_off": ("abs", 0.08)}
+             "far_p90": ("rel", 0.30), "lamp_off": ("abs", 0.08),
+             "lamp_length": ("rel", 0.20), "lamp_width": ("rel", 0.20)}
 
 
 #: Statistics the table reports against the real ones without being a bar of the calibration (the
 #: issue's bars are the others): the visible structure, and where the dark pixels are
-REPORTED_ONLY = ("detail", "frac_dark_outer", "halo")
+REPORTED_ONLY = ("detail", "frac_dark_outer", "halo", "lamp_length", "lamp_width")
 
 
 def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dict]:
@@ -485,7 +490,7 @@ def comparison(ref: dict, sim: dict, ref_auto: dict, sim_auto: dict) -> list[dic
     for cond, r, m in (("default", ref, sim), ("auto", ref_auto, sim_auto)):
         names = [(n, r[n], m[n]) for n in ("mean_y", "frac_clipped", "frac_dark", "frac_dark_outer",
                                            "red_green", "blue_green", "detail", *STRUCTURE,
-                                           "lamp_off")]
+                                           "lamp_off", "lamp_length", "lamp_width")]
         names += [(f"halo {lo}-{hi} px", a, b) for (lo, hi), a, b in
                   zip(HALO_RINGS_PX, r["halo"] or [], m["halo"] or [])]
         for name, real_v, sim_v in names:

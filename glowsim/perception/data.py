@@ -79,6 +79,17 @@ OBJECT_TARGET_RANGE = (70.0, 160.0)
 OBJECT_EV_STEPS: tuple[float, ...] = tuple(k / 2 for k in range(-4, 15))
 
 
+def camera_digest(name: str) -> str:
+    """sha256 (16 hex digits) of the sensor preset `name`'s constants, as the data set's config
+    records them."""
+    import hashlib
+
+    from glowsim.sensor.presets import preset
+
+    text = json.dumps(preset(name).to_dict(), sort_keys=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
 @dataclass(frozen=True)
 class DataConfig:
     images: int
@@ -136,7 +147,11 @@ class DataConfig:
         # the white-balance errors change every capture: a folder made before them (with
         # ±250 K of white balance among the perturbations) does not match
         d["white_balance_error"] = wb_error.describe()
+        # the camera's constants (a refit of the preset changes every capture): a folder made
+        # through another camera is another data set, not one to resume
+        d["camera_config"] = camera_digest(self.camera)
         return d
+
 
     @property
     def scenes(self) -> int:

@@ -179,6 +179,25 @@ def distance_from_blown(x: np.ndarray, min_pixels: int = HALO_MIN_PIXELS) -> np.
     return distance_transform_edt(~blown)
 
 
+def blown_axes(x: np.ndarray, min_pixels: int = HALO_MIN_PIXELS) -> tuple[float, float] | None:
+    """(length, width) in pixels of the largest 8-connected blown-out region of image x (any
+    channel ≥ 250): four standard deviations of its pixels' coordinates along its principal axes,
+    which for a filled ellipse are its full axes (a uniform bar of length L gives 1.15 L). None
+    when the region has fewer than `min_pixels` pixels."""
+    from scipy.ndimage import label
+
+    lab, n = label(blown_out(x), structure=np.ones((3, 3), bool))
+    if n == 0:
+        return None
+    sizes = np.bincount(lab.ravel())[1:]
+    k = int(np.argmax(sizes)) + 1
+    if sizes[k - 1] < max(min_pixels, 3):
+        return None
+    ys, xs = np.nonzero(lab == k)
+    ev = np.linalg.eigvalsh(np.cov(np.stack([xs, ys]).astype(np.float64)))
+    return 4.0 * float(np.sqrt(max(ev[1], 0.0))), 4.0 * float(np.sqrt(max(ev[0], 0.0)))
+
+
 # ------------------------------------------------------------------------ structure statistics
 @dataclass(frozen=True)
 class StructureStats:

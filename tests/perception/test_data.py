@@ -298,3 +298,17 @@ def test_a_worker_whose_parent_is_gone_stops_before_its_next_scene(fakes, tmp_pa
     assert fakes.renders == [] and not list((tmp_path / "parts").iterdir())
     D._scene_jobs(tmp_path, cfg, set(), [0], None, None, parent=os.getppid())
     assert len(fakes.renders) == 1 and (tmp_path / "parts" / "scene_00000.json").exists()
+
+
+def test_a_folder_made_through_another_camera_is_refused(fakes, monkeypatch, tmp_path):
+    """The config records a digest of the camera preset's constants: after a refit of the preset
+    the same command refuses to resume (it would mix two cameras in one data set)."""
+    import glowsim.sensor.presets as P
+
+    info = _make(tmp_path)
+    assert info["config"]["camera_config"] == D.camera_digest("d435")
+    real = P.preset
+    monkeypatch.setattr(P, "preset", lambda name: real(name).replace(**{"optics.glare_fraction": 0.2}))
+    assert D.camera_digest("d435") != info["config"]["camera_config"]
+    with pytest.raises(UserError, match="other settings"):
+        _make(tmp_path)

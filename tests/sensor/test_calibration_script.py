@@ -178,3 +178,17 @@ def test_a_statistic_out_of_reach_costs_a_bounded_amount(cal):
     ref = {"mean_y": 80.0, "frac_clipped": 0.06, "frac_dark": 0.16, "median_y": 60.0, "std_y": 62.0}
     far = dict(ref, frac_dark=0.0)
     assert cal.loss_of(far, ref) == pytest.approx(cal.LOG_ERR_CAP ** 2)
+
+
+def test_the_table_reports_the_blown_out_region_s_length_and_width(cal):
+    """measure() carries the median blown-out length and width (blown_axes), and the comparison
+    reports them against the real ones without making them a bar."""
+    img = np.full((96, 128, 3), 40, np.uint8)
+    img[40:56, 24:104] = 255                                    # an 80 x 16 px bar
+    m = cal.measure([img, img])
+    assert m["lamp_length"] == pytest.approx(80 * 4 / np.sqrt(12), rel=0.02)
+    assert m["lamp_width"] == pytest.approx(16 * 4 / np.sqrt(12), rel=0.05)
+    m = {k: (v if not isinstance(v, float) or v > 0 else 1.0) for k, v in m.items()}  # no 0 to divide by
+    rows = cal.comparison(m, dict(m, lamp_length=2 * m["lamp_length"]), m, m)
+    row = next(r for r in rows if r["condition"] == "default" and r["statistic"] == "lamp_length")
+    assert row["error"] == pytest.approx(1.0) and not row["ok"] and not row["bar"]

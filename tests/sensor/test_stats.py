@@ -74,3 +74,23 @@ def test_dark_by_radius_counts_the_dark_pixels_of_each_ring_from_the_centre():
     img[(r >= 0.9)] = 120                                       # light the corners: half the band
     assert dark_by_radius(img)[3:] == [1.0, 0.0]
     assert 0.0 < image_stats(img)["frac_dark_outer"] < 1.0
+
+
+def test_blown_axes_are_the_full_axes_of_a_blown_ellipse():
+    """blown_axes: a filled, tilted ellipse of axes 200 x 60 px measures 200 x 60 (within 2 %);
+    a smaller blown glint beside it is ignored, and a frame with only a glint has no lamp."""
+    from glowsim.sensor.stats import blown_axes
+
+    h, w = 480, 640
+    yy, xx = np.mgrid[0:h, 0:w].astype(float)
+    th = np.deg2rad(30)
+    u = (xx - 300) * np.cos(th) + (yy - 240) * np.sin(th)
+    v = -(xx - 300) * np.sin(th) + (yy - 240) * np.cos(th)
+    img = np.full((h, w, 3), 40, np.uint8)
+    img[(u / 100) ** 2 + (v / 30) ** 2 <= 1] = (255, 200, 200)     # red channel blown: counts
+    img[10:18, 600:608] = 255                                        # a glint
+    length, width = blown_axes(img)
+    assert length == pytest.approx(200, rel=0.02) and width == pytest.approx(60, rel=0.02)
+    glint = np.full((h, w, 3), 40, np.uint8)
+    glint[10:15, 10:15] = 255
+    assert blown_axes(glint) is None
