@@ -23,8 +23,8 @@
   No sensor and no integrator: glowsim builds each view's sensor and path tracer.
 -->
 <scene version="3.0.0">
-    <default name="ambient" value="0.5065"/>
-    <default name="lamp_radiance" value="1399, 309.1, 348.2"/>
+    <default name="ambient" value="0.6372"/>
+    <default name="lamp_radiance" value="2188, 483.3, 544.4"/>
 
     <!-- ambient: the room's light, about 1/700 of the lamp's radiance (green). The low sampling
          weight spends most light samples on the lamp (the noisy part; the ambient is found by

@@ -18,11 +18,14 @@ CARD_MARGIN_UV = (0.01, 0.01)
 
 LAMP_LENGTH, LAMP_RADIUS = 0.60, 0.015     # the training family's bare tube (scene family 'lamp')
 # The benchmark's lamp, measured from the real captures (docs/scene-authoring.md, "The lamp"):
-# a white plastic housing with rounded ends, 36 x 8.5 x 3.5 cm, and on top of it an opal
-# diffuser over the fluorescent tube, 25 x 5.5 cm and 2 cm high, set 3 cm towards the housing's
-# far end (the near end holds the switch and the cable).
+# a white plastic housing with rounded ends, 36 x 8.5 x 3.5 cm, and on top of it the emitting
+# part of the opal diffuser over the fluorescent tube, 19 x 5.5 cm and 2 cm high, set 3 cm
+# towards the housing's far end (the near end holds the switch and the cable). The emitting
+# length is the captures' blown-out region's (its length, `glowsim.sensor.stats.blown_axes`,
+# median 225 px over the default captures, against 301 px for a 25 cm diffuser with the same
+# camera): over a tube's ends (its electrodes) a diffuser is dim, and what saturates is its middle.
 LAMP_HOUSING = (0.36, 0.085, 0.035)           # length, width, height (m)
-LAMP_DIFFUSER = (0.25, 0.055, 0.02)           # length, width, height above the housing (m)
+LAMP_DIFFUSER = (0.19, 0.055, 0.02)           # length, width, height above the housing (m)
 LAMP_DIFFUSER_OFFSET = 0.03                   # its centre's offset along +x from the housing's (m)
 
 
