@@ -192,3 +192,18 @@ def test_the_table_reports_the_blown_out_region_s_length_and_width(cal):
     rows = cal.comparison(m, dict(m, lamp_length=2 * m["lamp_length"]), m, m)
     row = next(r for r in rows if r["condition"] == "default" and r["statistic"] == "lamp_length")
     assert row["error"] == pytest.approx(1.0) and not row["ok"] and not row["bar"]
+
+
+def test_lamp_shape_summarises_the_blown_out_region(repo_script):
+    """benchmarks/calibration/lamp_shape.py: medians over images of the blown-out fraction and of
+    the largest blown-out region's length and width; a frame without a lamp counts in the fraction
+    only."""
+    mod = repo_script("benchmarks/calibration/lamp_shape.py")
+    bar = np.full((96, 128, 3), 40, np.uint8)
+    bar[40:56, 24:104] = 255                                    # 80 x 16 px
+    empty = np.full((96, 128, 3), 40, np.uint8)
+    s = mod.summary([bar, bar, empty])
+    assert s["images"] == 3 and s["with_lamp"] == 2
+    assert s["blown_out"] == pytest.approx(80 * 16 / (96 * 128))
+    assert s["length_px"] == pytest.approx(80 * 4 / np.sqrt(12), rel=0.02)
+    assert s["width_px"] == pytest.approx(16 * 4 / np.sqrt(12), rel=0.05)
