@@ -48,9 +48,9 @@ from glowsim.sensor.camera import Camera  # noqa: E402
 from glowsim.sensor.optics import apply_psf, relative_illumination  # noqa: E402
 from glowsim.sensor.params import CameraParams  # noqa: E402
 from glowsim.sensor.presets import preset  # noqa: E402
-from glowsim.sensor.stats import (HALO_RINGS_PX, blown_axes, image_stats, jpeg_round_trip,  # noqa: E402
-                                  structure_stats, summarise, summarise_halo,
-                                  summarise_structure)
+from glowsim.sensor.stats import (HALO_RINGS_PX, image_stats, jpeg_round_trip,  # noqa: E402
+                                  median_blown_axes, structure_stats, summarise,
+                                  summarise_halo, summarise_structure)
 
 SCENE = REPO / "scenes" / "tabletop_backlit.xml"
 REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit" / "default_options"
@@ -196,10 +196,7 @@ def measure(imgs: list[np.ndarray], jpeg: bool = False) -> dict:
     before measuring the structure (simulated frames)."""
     out = summarise([image_stats(im) for im in imgs])
     out["halo"] = halo_of(imgs)
-    axes = [a for a in (blown_axes(im) for im in imgs) if a is not None]
-    out["lamp_length"], out["lamp_width"] = ((float(np.median([a[0] for a in axes])),
-                                              float(np.median([a[1] for a in axes])))
-                                             if axes else (float("nan"), float("nan")))
+    out["lamp_length"], out["lamp_width"], _ = median_blown_axes(imgs)
     out.update(summarise_structure(jpeg_round_trip(im) if jpeg else im for im in imgs))
     return out
 

@@ -27,13 +27,12 @@ sys.path.insert(0, str(HERE))
 
 def summary(images: list[np.ndarray]) -> dict[str, float]:
     """Median blown-out fraction, length and width (px) over images with a lamp in view."""
-    from glowsim.sensor.stats import blown_axes, blown_out
+    from glowsim.sensor.stats import blown_out, median_blown_axes
 
-    axes = [a for a in (blown_axes(im) for im in images) if a is not None]
-    return {"images": len(images), "with_lamp": len(axes),
+    length, width, with_lamp = median_blown_axes(images)
+    return {"images": len(images), "with_lamp": with_lamp,
             "blown_out": float(np.median([blown_out(im).mean() for im in images])),
-            "length_px": float(np.median([a[0] for a in axes])) if axes else float("nan"),
-            "width_px": float(np.median([a[1] for a in axes])) if axes else float("nan")}
+            "length_px": length, "width_px": width}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     from PIL import Image
 
     from glowsim.sensor.camera import Camera
+    from glowsim.sensor.hdrio import to_hwc_uint8
     from glowsim.sensor.params import CameraParams
     from glowsim.sensor.presets import preset
 
@@ -59,8 +59,8 @@ def main(argv: list[str] | None = None) -> int:
                       ("simulated, no glare", d.replace(**{"optics.glare_fraction": 0.0,
                                                            "optics.halo_fraction": 0.0}))):
         cam = Camera(cfg)
-        imgs = [cam.capture(cam.prepare(h), [CameraParams.default()], i).images[0]
-                .permute(1, 2, 0).round().clamp(0, 255).byte().numpy() for i, h in enumerate(hdrs)]
+        imgs = [to_hwc_uint8(cam.capture(cam.prepare(h), [CameraParams.default()], i).images[0])
+                for i, h in enumerate(hdrs)]
         out[name] = summary(imgs)
     print("| frames | images | blown out | length, px | width, px |\n|---|---|---|---|---|")
     for k, v in out.items():

@@ -511,10 +511,10 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
     if family_variant not in VARIANTS:
         raise UserError(f"unknown --family-variant {family_variant!r}",
                         f"choose one of {', '.join(VARIANTS)}")
+    twice = (2 * resolution[0], 2 * resolution[1])     # the default render size
     cfg = DataConfig(images=images, seed=seed, views_per_scene=views_per_scene, spp=spp,
                      resolution=tuple(resolution), val_fraction=val_fraction,
-                     render_resolution=tuple(render_resolution) if render_resolution is not None
-                     else (2 * resolution[0], 2 * resolution[1]),
+                     render_resolution=twice if render_resolution is None else tuple(render_resolution),
                      family_variant=family_variant,
                      metering=metering or ("objects" if family_variant == "lamp" else "frame"),
                      radius=tuple(float(x) for x in radius),
@@ -552,7 +552,7 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                         f"--views-per-scene {views_per_scene} --spp {spp} "
                         f"--resolution {resolution[0]}x{resolution[1]} --val-fraction {val_fraction}"
                         + (f" --render-resolution {cfg.render_resolution[0]}x{cfg.render_resolution[1]}"
-                           if cfg.render_resolution != (2 * resolution[0], 2 * resolution[1]) else "")
+                           if cfg.render_resolution != twice else "")
                         + (f" --family-variant {family_variant}" if family_variant != "train" else "")
                         + (f" --metering {metering}" if metering else "")
                         + (f" --radius {cfg.radius[0]:g},{cfg.radius[1]:g}"

@@ -198,6 +198,15 @@ def blown_axes(x: np.ndarray, min_pixels: int = HALO_MIN_PIXELS) -> tuple[float,
     return 4.0 * float(np.sqrt(max(ev[1], 0.0))), 4.0 * float(np.sqrt(max(ev[0], 0.0)))
 
 
+def median_blown_axes(images: Iterable[np.ndarray]) -> tuple[float, float, int]:
+    """The median over images of `blown_axes`' length and width, and how many images had a
+    blown-out region to measure (the others are left out; NaN, NaN, 0 if none had)."""
+    axes = [a for a in (blown_axes(im) for im in images) if a is not None]
+    if not axes:
+        return float("nan"), float("nan"), 0
+    return float(np.median([a[0] for a in axes])), float(np.median([a[1] for a in axes])), len(axes)
+
+
 # ------------------------------------------------------------------------ structure statistics
 @dataclass(frozen=True)
 class StructureStats:
