@@ -207,3 +207,23 @@ def test_lamp_shape_summarises_the_blown_out_region(repo_script):
     assert s["blown_out"] == pytest.approx(80 * 16 / (96 * 128))
     assert s["length_px"] == pytest.approx(80 * 4 / np.sqrt(12), rel=0.02)
     assert s["width_px"] == pytest.approx(16 * 4 / np.sqrt(12), rel=0.05)
+
+
+def test_table_reflectance_inverts_the_tone_curve(repo_script):
+    """benchmarks/calibration/table_reflectance.py: patch lumas, and the reflectance a code ratio
+    implies through y = x^(1/3): a table of 1/8 the board's radiance reads at half its code."""
+    mod = repo_script("benchmarks/calibration/table_reflectance.py")
+    img = np.zeros((480, 640, 3), np.uint8)
+    img[:, 320:] = 200
+    assert mod.patch_luma(img, (330, 10)) == pytest.approx(200.0)
+    assert mod.patch_luma(img, (100, 10)) == 0.0
+    assert mod.reflectance_bound(50.0, 100.0, 0.8) == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="leaves"):
+        mod.patch_luma(img, (635, 10))
+    board, table = mod.PATCHES["board"], mod.PATCHES["table"]
+    frame = np.full((480, 640, 3), 40, np.uint8)
+    for x, y in board:
+        frame[y:y + 12, x:x + 12] = 80
+    r = mod.measure(frame)
+    assert r["board_luma"] == pytest.approx(80.0) and r["code_ratio"] == [0.5] * len(table)
+    assert r["reflectance_bound"] == [pytest.approx(0.1)] * len(table)
