@@ -7,7 +7,7 @@
 
   The lamp and the layout follow the real captures (../shared/reference/d435-backlit/; how they
   were measured: docs/scene-authoring.md, "The benchmark scene"): a white housing with rounded
-  ends, 36 x 8.5 cm, with an opal diffuser 25 x 5.5 cm over the tube on top; the apple and the
+  ends, 36 x 8.5 cm, with an opal diffuser 19 x 5.5 cm over the tube on top; the apple and the
   mouse right beside it, the book, fork, banana, cup, spoon and scissors further out, marker
   boards and wooden blocks as distractors.
 
@@ -23,10 +23,10 @@
   No sensor and no integrator: glowsim builds each view's sensor and path tracer.
 -->
 <scene version="3.0.0">
-    <default name="ambient" value="0.6372"/>
-    <default name="lamp_radiance" value="2188, 483.3, 544.4"/>
+    <default name="ambient" value="1.105"/>
+    <default name="lamp_radiance" value="2011, 368, 413.8"/>
 
-    <!-- ambient: the room's light, about 1/700 of the lamp's radiance (green). The low sampling
+    <!-- ambient: the room's light, about 1/330 of the lamp's radiance (green). The low sampling
          weight spends most light samples on the lamp (the noisy part; the ambient is found by
          BSDF sampling) and does not change the expected image. -->
     <emitter type="constant" id="ambient_light">
@@ -39,16 +39,12 @@
         <transform name="to_world">
             <scale x="0.6" y="0.4" z="1"/>
         </transform>
+        <!-- a dark, neutral, glossy lab-bench top: the real captures' table is near black
+             (docs/scene-authoring.md, "How the table's reflectance was measured") -->
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx"/>
             <float name="alpha" value="0.35"/>
-            <!-- one texture tile is 40 x 40 cm: four 10 cm planks -->
-            <texture type="bitmap" name="diffuse_reflectance">
-                <string name="filename" value="textures/table_wood.png"/>
-                <transform name="to_uv">
-                    <scale x="3" y="2"/>
-                </transform>
-            </texture>
+            <rgb name="diffuse_reflectance" value="0.05"/>
         </bsdf>
     </shape>
 

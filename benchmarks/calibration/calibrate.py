@@ -603,6 +603,9 @@ def main() -> None:
                     help="fit the lens's relative illumination cos^n θ too, with the dark fraction of "
                          "the frame's edges and corners (beyond 0.75 of the half diagonal) in the loss")
     ap.add_argument("--no-tint", action="store_true", help="keep the lamp grey (no colour fit)")
+    ap.add_argument("--colour-only", action="store_true",
+                    help="fit only the lamp's colour, at the constants of --start-from --start-all "
+                         "(after a change of the scene's surfaces, whose colour the lamp's was fitted through)")
     ap.add_argument("--start-from", type=Path, default=None,
                     help="start the fit from the lamp radiance and colour of an earlier result.json")
     ap.add_argument("--start-all", action="store_true",
@@ -614,6 +617,9 @@ def main() -> None:
     ap.add_argument("--core-px", type=float, nargs="+", default=None,
                     help=f"glare core radii to try, px at 640 wide (default: {CORES})")
     args = ap.parse_args()
+    if args.colour_only and (not (args.start_from and args.start_all) or args.no_fit or args.no_tint):
+        sys.exit("calibrate: --colour-only needs --start-from FILE --start-all (the constants it "
+                 "keeps), and neither --no-fit nor --no-tint")
     if args.halo is not None and min(args.halo) <= 0:
         sys.exit(f"calibrate: --halo {args.halo[0]:g} {args.halo[1]:g}: the halo's radius and "
                  "exponent must both be positive (e.g. --halo 150 3)")
@@ -684,7 +690,16 @@ def main() -> None:
         sim = stats_of(views, values)
         best = (values, sim, loss_of(sim, ref, args.fit_detail, args.fit_vignetting,
                                      args.fit_structure), views)
-    grid = [] if args.no_fit else [(b, r) for b in (args.beta or BETAS) for r in (args.core_px or CORES)]
+    if args.colour_only:            # the start's constants, its glare shape; only the colour moves
+        fitted = json.loads(args.start_from.read_text())["fitted"]
+        shape = {k: fitted[k] for k in ("glare_exponent", "glare_core_px", "halo_px", "halo_exponent")}
+        halo = (shape["halo_px"], shape["halo_exponent"]) if start.get("halo_fraction") else None
+        views = split_views(hdrs, ambients, lamp0, focal, shape["glare_exponent"],
+                            shape["glare_core_px"], halo)
+        values = dict(start, **shape)
+        best = (values, None, float("nan"), views)
+    grid = [] if (args.no_fit or args.colour_only) else [(b, r) for b in (args.beta or BETAS)
+                                                          for r in (args.core_px or CORES)]
     for beta, core in grid:
         print(f"glare exponent {beta}, core {core} px:")
         views = split_views(hdrs, ambients, lamp0, focal, beta, core, args.halo)
@@ -698,7 +713,15 @@ def main() -> None:
         if best is None or loss < best[2]:
             best = (values, sim, loss, views)
     values, sim, loss, views = best
-    if not (args.no_tint or args.no_fit):
+    if args.colour_only:
+        print("lamp colour:")
+        values = fit_colour(views, ref, values, args.max_evals)
+        loss = loss_of(stats_of(views, values), ref, args.fit_detail, args.fit_vignetting,
+                       args.fit_structure)
+        if args.fit_auto:           # the loss as the main fit states it
+            loss += args.fit_auto * loss_of(stats_of(views, values, auto=True), ref_auto,
+                                            args.fit_detail, args.fit_vignetting, args.fit_structure)
+    elif not (args.no_tint or args.no_fit):
         print(f"lamp colour (glare exponent {values['glare_exponent']}):")
         values = fit_colour(views, ref, values, args.max_evals // 2)
         print("refit with the lamp colour:")

@@ -358,7 +358,8 @@ def draw_family_scene(seed: int, variant: str, classes: tuple[str, ...] = DEFAUL
     table_half = (0.5 + 0.3 * rng.random(), 0.35 + 0.15 * rng.random())
     style = _layout_style(rng, ood)
     placed = place_items(rng, items, table_half, style)
-    if lighting in ("lamp_lit", "lamp_dark"):   # never the benchmark's table: no wood with a lamp
+    if lighting in ("lamp_lit", "lamp_dark"):   # never the benchmark's table (near-black, 0.05):
+        # laminate or paint of value >= 0.2 beside a lamp, and no wood (the benchmark's earlier top)
         table = Table(table_half, _plain_table_material(rng))
     else:
         table = Table(table_half, _table_material(rng, ood, table_half))

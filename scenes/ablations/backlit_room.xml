@@ -34,16 +34,12 @@
         <transform name="to_world">
             <scale x="0.6" y="0.4" z="1"/>
         </transform>
+        <!-- a dark, neutral, glossy lab-bench top: the real captures' table is near black
+             (docs/scene-authoring.md, "How the table's reflectance was measured") -->
         <bsdf type="roughplastic">
             <string name="distribution" value="ggx"/>
             <float name="alpha" value="0.35"/>
-            <!-- one texture tile is 40 x 40 cm: four 10 cm planks -->
-            <texture type="bitmap" name="diffuse_reflectance">
-                <string name="filename" value="textures/table_wood.png"/>
-                <transform name="to_uv">
-                    <scale x="3" y="2"/>
-                </transform>
-            </texture>
+            <rgb name="diffuse_reflectance" value="0.05"/>
         </bsdf>
     </shape>
 

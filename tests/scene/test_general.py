@@ -54,8 +54,10 @@ def test_never_the_benchmark_lamp_or_table(members):
     for m in members:
         xml = family_scene_xml(m.seed, "general")
         assert "lamp_housing" not in xml and "lamp_diffuser" not in xml
-        if m.lamp is not None:    # a lamp never lies on a wooden table, as the benchmark's does
+        if m.lamp is not None:    # a lamp never lies on the benchmark's kind of table: neither wood
+            # (its earlier top) nor a near-black one (its top now, diffuse 0.05)
             assert "table_wood" not in _textures(m.table.material)
+            assert luminance(m.table.material.reflectance) >= 0.1   # the benchmark's: 0.05
             assert m.lamp.mesh == "lamp_tube"
     windows = [m for m in members if m.lighting == "window"]
     assert windows and all(len(m.lights) == 1 and m.lights[0].shape_id == "window" for m in windows)

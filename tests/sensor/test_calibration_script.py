@@ -227,3 +227,50 @@ def test_table_reflectance_inverts_the_tone_curve(repo_script):
     r = mod.measure(frame)
     assert r["board_luma"] == pytest.approx(80.0) and r["code_ratio"] == [0.5] * len(table)
     assert r["reflectance_bound"] == [pytest.approx(0.1)] * len(table)
+
+
+def test_veil_ablation_summarises_dark_and_far_field(repo_script):
+    """benchmarks/calibration/veil_ablation.py: medians over frames of the dark fractions and of
+    the far field's percentiles; a dark frame with a small lamp has its dark pixels counted."""
+    mod = repo_script("benchmarks/calibration/veil_ablation.py")
+    frame = np.full((240, 320, 3), 10, np.uint8)
+    frame[:, 160:] = 100
+    frame[110:130, 150:170] = 255                         # the lamp
+    s = mod.summary([frame, frame, frame])
+    assert s["frac_dark"] == pytest.approx((160 * 240 - 10 * 20) / (240 * 320), rel=1e-6)
+    from scipy import ndimage
+    far = ndimage.distance_transform_edt(frame.max(axis=2) < 250) > 80
+    y = (frame.astype(float) @ [0.299, 0.587, 0.114])[far]
+    assert s["far_p50"] == pytest.approx(np.percentile(y, 50), abs=0.6)
+    assert s["far_p90"] == pytest.approx(np.percentile(y, 90), abs=0.6)
+    assert 0.0 < s["frac_dark_outer"] < 1.0 and s["mean_y"] > 10.0
+
+
+def test_colour_only_without_its_constants_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch):
+    out = tmp_path / "r.json"
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--colour-only",
+                                     "--out", str(out), "--figure", str(tmp_path / "f.png")])
+    with pytest.raises(SystemExit, match=r"^calibrate: --colour-only needs --start-from FILE --start-all"):
+        cal.main()
+    assert not out.exists() and not (tmp_path / "f.png").exists()
+
+
+def test_colour_only_moves_the_lamp_colour_and_keeps_the_constants(cal, tmp_path, monkeypatch):
+    """--colour-only: the start's K, η and room light as they were, the lamp's raw colour fitted."""
+    if not cal.REFERENCE.exists():
+        pytest.skip("the reference captures (../shared/reference) are not on this machine")
+    import json
+
+    start = tmp_path / "start.json"
+    fitted = {"radiometric_constant": 5000.0, "glare_fraction": 0.3, "halo_fraction": 0.0,
+              "ambient_scale": 1.0, "vignetting_exponent": 1.5, "lamp_radiance": 100.0,
+              "lamp_colour_raw": [1.0, 1.0, 1.0], "glare_exponent": 3.0, "glare_core_px": 10.0,
+              "halo_px": 150.0, "halo_exponent": 3.0}
+    start.write_text(json.dumps({"fitted": fitted}))
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--colour-only", "--max-evals", "4",
+                                     "--start-from", str(start), "--start-all",
+                                     "--out", str(tmp_path / "r.json"), "--figure", str(tmp_path / "f.png")])
+    cal.main()
+    got = json.loads((tmp_path / "r.json").read_text())["fitted"]
+    assert got["radiometric_constant"] == 5000.0 and got["glare_fraction"] == 0.3
+    assert got["glare_exponent"] == 3.0 and got["lamp_colour_raw"] != [1.0, 1.0, 1.0]
