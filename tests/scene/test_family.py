@@ -322,7 +322,9 @@ def test_benchmark_lamp_is_an_emitter(bench):
     assert len(lamp) == 1 and lamp[0].emitter() is not None
     d = bench.spec.defaults
     assert {"lamp_radiance", "ambient"} <= set(d)
-    assert _grey(d["lamp_radiance"]) >= 1e3 * float(d["ambient"])
+    # the lamp outshines the room's light by a wide margin (842x at the defaults calibrated
+    # with the near-black table; the severe rule's own number: tests/scene/test_general.py)
+    assert _grey(d["lamp_radiance"]) >= 300 * float(d["ambient"])
     assert not bench.spec.has_integrator
 
 

@@ -66,8 +66,9 @@ def test_never_the_benchmark_lamp_or_table(members):
 
 def test_the_benchmark_scene_is_severe_by_the_rule():
     """The rule's number applied to the benchmark scene's own defaults (its lamp radiance and
-    ambient, read from the file): ~1.1e3 since the scene's light was calibrated with the table
-    lit, an order of magnitude above the threshold (docs/perception.md)."""
+    ambient, read from the file): ~650 since the scene's light was calibrated with the table at
+    its measured near-black reflectance, several times the threshold and some twenty times a
+    lamp in a lit room (at most ~30; docs/perception.md)."""
     text = (REPO / "scenes" / "tabletop_backlit.xml").read_text()
     lamp = tuple(float(v) for v in re.search(r'name="lamp_radiance" value="([^"]+)"', text).group(1).split(","))
     ambient = float(re.search(r'name="ambient" value="([^"]+)"', text).group(1))
@@ -75,7 +76,7 @@ def test_the_benchmark_scene_is_severe_by_the_rule():
                         table=None, objects=(), distractors=(), lamp=None)
     e = table_irradiance(bench)
     assert e == pytest.approx(math.pi * ambient)
-    assert math.pi * luminance(lamp) / e > 10 * SEVERE_CONTRAST
+    assert math.pi * luminance(lamp) / e > 3 * SEVERE_CONTRAST
 
 
 @pytest.mark.parametrize("images,seed", [(4000, 4), (160, 7)])
