@@ -33,3 +33,30 @@ def test_the_room_ablation_is_the_benchmark_scene_in_a_closed_room():
     assert all(s.find("emitter/rgb").get("value") == "$ambient" for s in walls)
     spec = read_spec(room_path)
     assert set(spec.defaults) == set(read_spec(REPO / "scenes" / "tabletop_backlit.xml").defaults)
+
+
+OBJECTS = ("apple", "mouse", "cup", "banana", "book", "fork", "spoon", "scissors")
+
+
+def test_the_novel_instances_ablation_changes_only_the_objects_proportions():
+    bench_path = REPO / "scenes" / "tabletop_backlit.xml"
+    path = REPO / "scenes" / "ablations" / "novel_instances.xml"
+    bench, novel = _shapes(bench_path), _shapes(path)
+    assert set(novel) == set(bench)
+    assert [k for k in bench if k not in OBJECTS and novel[k] != bench[k]] == []
+    root = ET.parse(path).getroot()
+    bench_root = ET.parse(bench_path).getroot()
+    for cid in OBJECTS:
+        shape = next(s for s in root.iter("shape") if s.get("id") == cid)
+        ref = next(s for s in bench_root.iter("shape") if s.get("id") == cid)
+        first, *rest = list(shape.find("transform"))
+        # one per-axis scale, first (in the object's own frame), then the benchmark's turn and place
+        assert first.tag == "scale" and set(first.attrib) == {"x", "y", "z"}
+        factors = [float(first.get(a)) for a in "xyz"]
+        assert all(0.8 <= f <= 1.5 for f in factors) and factors != [1.0, 1.0, 1.0]
+        assert [ET.tostring(e) for e in rest] == [ET.tostring(e) for e in ref.find("transform")]
+        shape.remove(shape.find("transform"))
+        ref.remove(ref.find("transform"))
+        shape.tail = ref.tail = None
+        assert ET.tostring(shape) == ET.tostring(ref)      # material and mesh unchanged
+    assert read_spec(path).defaults == read_spec(bench_path).defaults
