@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!--
-  ABLATION of the benchmark scene (docs/perception.md, "Why the detector finds so many objects at
-  the default options"): scenes/tabletop_backlit.xml with each of the eight objects given other
+  ABLATION of the benchmark scene (docs/results.md, "Why the detector finds five times the robot's
+  objects"): scenes/tabletop_backlit.xml with each of the eight objects given other
   proportions, as another instance of its class would have (a smaller apple, as the real one looks;
   a longer, thinner banana; a taller mug; a paperback; a dessert fork; a teaspoon; ...: a scale
   per axis of 0.8-1.5, x the mesh's long axis, applied before the object's turn and place).

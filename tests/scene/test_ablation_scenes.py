@@ -36,16 +36,22 @@ def test_the_room_ablation_is_the_benchmark_scene_in_a_closed_room():
 
 
 OBJECTS = ("apple", "mouse", "cup", "banana", "book", "fork", "spoon", "scissors")
+BENCH = REPO / "scenes" / "tabletop_backlit.xml"
+
+
+def _differs_only_in(path: Path, changed) -> ET.Element:
+    """Assert that the ablation scene `path` has the benchmark's shapes and parameters, each shape
+    outside `changed` as the benchmark's XML; returns the ablation's root."""
+    bench, ablation = _shapes(BENCH), _shapes(path)
+    assert set(ablation) == set(bench)
+    assert [k for k in bench if k not in changed and ablation[k] != bench[k]] == []
+    assert read_spec(path).defaults == read_spec(BENCH).defaults
+    return ET.parse(path).getroot()
 
 
 def test_the_novel_instances_ablation_changes_only_the_objects_proportions():
-    bench_path = REPO / "scenes" / "tabletop_backlit.xml"
-    path = REPO / "scenes" / "ablations" / "novel_instances.xml"
-    bench, novel = _shapes(bench_path), _shapes(path)
-    assert set(novel) == set(bench)
-    assert [k for k in bench if k not in OBJECTS and novel[k] != bench[k]] == []
-    root = ET.parse(path).getroot()
-    bench_root = ET.parse(bench_path).getroot()
+    root = _differs_only_in(REPO / "scenes" / "ablations" / "novel_instances.xml", OBJECTS)
+    bench_root = ET.parse(BENCH).getroot()
     for cid in OBJECTS:
         shape = next(s for s in root.iter("shape") if s.get("id") == cid)
         ref = next(s for s in bench_root.iter("shape") if s.get("id") == cid)
@@ -59,4 +65,28 @@ def test_the_novel_instances_ablation_changes_only_the_objects_proportions():
         ref.remove(ref.find("transform"))
         shape.tail = ref.tail = None
         assert ET.tostring(shape) == ET.tostring(ref)      # material and mesh unchanged
-    assert read_spec(path).defaults == read_spec(bench_path).defaults
+
+
+TEXTURED = {"apple": "apple", "banana": "banana", "book": "book_cover", "cup": "cup"}
+
+
+def test_the_plain_objects_ablation_replaces_only_the_four_textures_by_their_mean():
+    import numpy as np
+    from PIL import Image
+
+    path = REPO / "scenes" / "ablations" / "plain_objects.xml"
+    root = _differs_only_in(path, TEXTURED)
+    plain = _shapes(path)
+    for cid, tex in TEXTURED.items():
+        shape = next(s for s in root.iter("shape") if s.get("id") == cid)
+        assert shape.find(".//texture") is None
+        rgb = [float(v) for v in shape.find(".//rgb[@name='diffuse_reflectance']").get("value").split(",")]
+        c = np.asarray(Image.open(REPO / "assets" / "textures" / f"{tex}.png").convert("RGB")) / 255.0
+        mean = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).reshape(-1, 3).mean(0)
+        assert np.allclose(rgb, mean, atol=1e-4)
+        # the rest of the shape (mesh, transform, the BSDF's other parameters) is the benchmark's
+        ref = _shapes(BENCH)[cid]
+        assert ref.replace(ref[ref.index("<texture"):ref.index("</texture>") + len("</texture>")], "") \
+            .split() == [w for w in plain[cid].replace(
+                plain[cid][plain[cid].index("<rgb"):plain[cid].index("/>", plain[cid].index("<rgb")) + 2], "")
+                .split()]

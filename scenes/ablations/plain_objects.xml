@@ -1,0 +1,266 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!--
+  ABLATION of the benchmark scene (docs/results.md, "Why the detector finds five times the robot's
+  objects"): scenes/tabletop_backlit.xml with the four textured objects (apple, banana, book, cup)
+  in a plain colour, each its texture's mean linear reflectance (the texture's sRGB decoded, as
+  Mitsuba decodes it, and averaged over the image): another instance of the class, without the
+  surface pattern that the detector's training scenes showed on the same meshes. Not a benchmark
+  scene. Everything else is the benchmark scene's, unchanged (tests/scene/test_ablation_scenes.py).
+
+  The benchmark scene's own header:
+  glowsim benchmark scene: a cluttered table in a dark room, backlit by a strong fluorescent lamp
+  lying on the table among the objects and shining up at the wrist camera (after Lind et al.,
+  "Making the Flow Glow", IROS 2024). Convention: docs/scene-authoring.md (metres, +z up, table top
+  z = 0, clutter around the origin; object ids are class names, `class__tag` for a second instance).
+
+  The lamp and the layout follow the real captures (../shared/reference/d435-backlit/; how they
+  were measured: docs/scene-authoring.md, "The benchmark scene"): a white housing with rounded
+  ends, 36 x 8.5 cm, with an opal diffuser 19 x 5.5 cm over the tube on top; the apple and the
+  mouse right beside it, the book, fork, banana, cup, spoon and scissors further out, marker
+  boards and wooden blocks as distractors.
+
+  Parameters (pass them with glowsim; only these are accepted):
+    ambient        grey radiance of the room's own light (the dark lab's: what lights the table
+                   away from the lamp)
+    lamp_radiance  radiance of the lamp's diffuser, linear sRGB; a grey value is accepted too
+  Both levels are calibrated with the sensor model against the real captures, default and auto
+  (benchmarks/calibration/calibrate.py with its write-scene switch: the brightness, the blown-out area, the halo,
+  where the structure shows away from the lamp, and the pink cast under the camera's fixed 4600 K
+  white balance; docs/sensor-model.md). The camera's radiometric constant is held when they are
+  written, so only this scene's light moved.
+  No sensor and no integrator: glowsim builds each view's sensor and path tracer.
+-->
+<scene version="3.0.0">
+    <default name="ambient" value="1.105"/>
+    <default name="lamp_radiance" value="2011, 368, 413.8"/>
+
+    <!-- ambient: the room's light, about 1/330 of the lamp's radiance (green). The low sampling
+         weight spends most light samples on the lamp (the noisy part; the ambient is found by
+         BSDF sampling) and does not change the expected image. -->
+    <emitter type="constant" id="ambient_light">
+        <rgb name="radiance" value="$ambient"/>
+        <float name="sampling_weight" value="0.1"/>
+    </emitter>
+
+    <!-- ======================================================================== scenery -->
+    <shape type="rectangle" id="table">
+        <transform name="to_world">
+            <scale x="0.6" y="0.4" z="1"/>
+        </transform>
+        <!-- a dark, neutral, glossy lab-bench top: the real captures' table is near black
+             (docs/scene-authoring.md, "How the table's reflectance was measured") -->
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.35"/>
+            <rgb name="diffuse_reflectance" value="0.05"/>
+        </bsdf>
+    </shape>
+
+    <shape type="rectangle" id="floor">
+        <transform name="to_world">
+            <scale x="3" y="3" z="1"/>
+            <translate z="-0.75"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.2"/>
+        </bsdf>
+    </shape>
+
+    <!-- the lamp, lying on the table along x at the origin: housing (scenery) and diffuser (the
+         emitter; its mesh is in the housing's frame, so both take the same transform) -->
+    <shape type="ply" id="lamp_housing">
+        <string name="filename" value="meshes/lamp_housing.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="0"/>
+        </transform>
+        <bsdf type="plastic">
+            <rgb name="diffuse_reflectance" value="0.8, 0.8, 0.78"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="lamp">
+        <string name="filename" value="meshes/lamp_diffuser.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.85"/>
+        </bsdf>
+        <emitter type="area">
+            <rgb name="radiance" value="$lamp_radiance"/>
+        </emitter>
+    </shape>
+
+    <!-- distractors (scenery): two marker boards and two wooden blocks -->
+    <shape type="ply" id="marker_card">
+        <string name="filename" value="meshes/marker_card.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="-8"/>
+            <translate x="0.33" y="0.13" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/marker_card.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="marker_card_b">
+        <string name="filename" value="meshes/marker_card.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="5"/>
+            <translate x="-0.03" y="0.34" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/marker_card.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="wooden_block">
+        <string name="filename" value="meshes/wooden_block.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="25"/>
+            <translate x="0.36" y="-0.28" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/table_wood.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="wooden_block_b">
+        <string name="filename" value="meshes/wooden_block.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="70"/>
+            <translate x="-0.46" y="-0.06" z="0"/>
+        </transform>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/table_wood.png"/>
+            </texture>
+        </bsdf>
+    </shape>
+
+    <!-- ======================================================================== objects -->
+    <!-- right beside the lamp: the apple (north side) and the mouse (south side) -->
+    <shape type="ply" id="apple">
+        <string name="filename" value="meshes/apple.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="30"/>
+            <translate x="0.05" y="0.092" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.25"/>
+            <rgb name="diffuse_reflectance" value="0.4211, 0.1401, 0.0268"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="mouse">
+        <string name="filename" value="meshes/mouse.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="180"/>
+            <translate x="-0.07" y="-0.09" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.3"/>
+            <rgb name="diffuse_reflectance" value="0.03, 0.03, 0.035"/>
+        </bsdf>
+    </shape>
+
+    <!-- the rest of the clutter, further from the lamp -->
+    <shape type="ply" id="cup">
+        <string name="filename" value="meshes/cup.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="200"/>
+            <translate x="0.28" y="-0.13" z="0"/>
+        </transform>
+        <!-- glazed ceramic mug: smooth plastic over the glaze texture -->
+        <bsdf type="plastic">
+            <rgb name="diffuse_reflectance" value="0.5272, 0.5318, 0.5291"/>
+            <float name="int_ior" value="1.5"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="banana">
+        <string name="filename" value="meshes/banana.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="10"/>
+            <translate x="-0.05" y="0.2" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.45"/>
+            <rgb name="diffuse_reflectance" value="0.5822, 0.3748, 0.0297"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="book">
+        <string name="filename" value="meshes/book.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="15"/>
+            <translate x="-0.25" y="-0.23" z="0"/>
+        </transform>
+        <bsdf type="roughplastic">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.3"/>
+            <rgb name="diffuse_reflectance" value="0.2227, 0.2103, 0.2117"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="fork">
+        <string name="filename" value="meshes/fork.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="172"/>
+            <translate x="0.08" y="-0.2" z="0"/>
+        </transform>
+        <bsdf type="roughconductor">
+            <string name="material" value="Al"/>
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.15"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="spoon">
+        <string name="filename" value="meshes/spoon.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="60"/>
+            <translate x="0.19" y="0.18" z="0"/>
+        </transform>
+        <bsdf type="roughconductor">
+            <string name="material" value="Al"/>
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.12"/>
+        </bsdf>
+    </shape>
+
+    <shape type="ply" id="scissors">
+        <string name="filename" value="meshes/scissors.ply"/>
+        <transform name="to_world">
+            <rotate z="1" angle="165"/>
+            <translate x="-0.33" y="0.08" z="0"/>
+        </transform>
+        <!-- blades and screw (mask 0) rough chromium; arms and rings (mask 1) red plastic -->
+        <bsdf type="blendbsdf">
+            <texture type="bitmap" name="weight">
+                <string name="filename" value="textures/scissors_material.png"/>
+                <string name="filter_type" value="nearest"/>
+                <boolean name="raw" value="true"/>
+            </texture>
+            <bsdf type="roughconductor">
+                <string name="material" value="Cr"/>
+                <string name="distribution" value="ggx"/>
+                <float name="alpha" value="0.12"/>
+            </bsdf>
+            <bsdf type="roughplastic">
+                <string name="distribution" value="ggx"/>
+                <float name="alpha" value="0.3"/>
+                <rgb name="diffuse_reflectance" value="0.45, 0.03, 0.03"/>
+            </bsdf>
+        </bsdf>
+    </shape>
+</scene>
