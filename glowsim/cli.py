@@ -251,16 +251,21 @@ def data() -> None:
                    "else frame")
 @click.option("--denoise/--no-denoise", default=True, show_default=True,
               help="denoise each render (OIDN, albedo + normal) as the benchmark's renders are")
+@click.option("--capture-resolution", "capture_resolution", default=None,
+              help="WIDTHxHEIGHT the camera captures at, an integer multiple of the render size, "
+                   "which is upsampled to it [default: the render size]; e.g. "
+                   "--render-resolution 320x240 --capture-resolution 640x480: the benchmark's "
+                   "camera at a quarter of the render cost")
 def data_make(out: Path, images: int, seed: int, views_per_scene: int, spp: int, resolution: str,
               render_resolution: str | None, val_fraction: float, jobs: int, family_variant: str,
               radius: str, elevation: str, gain_trade: float, metering: str | None,
-              denoise: bool) -> None:
+              denoise: bool, capture_resolution: str | None) -> None:
     """Render and capture family scenes: 8-bit PNGs and COCO train/val annotations in OUT."""
     from glowsim.perception.commands import data_make_command
 
     data_make_command(out, images, seed, views_per_scene, spp, resolution, val_fraction, jobs,
                       family_variant, metering, radius, elevation, gain_trade, render_resolution,
-                      denoise)
+                      denoise, capture_resolution)
 
 
 # ---------------------------------------------------------------------------- train (perception)

@@ -15,7 +15,7 @@ def data_make_command(out: Path, images: int, seed: int, views_per_scene: int, s
                       family_variant: str = "train", metering: str | None = None,
                       radius: str = "0.35,0.6", elevation: str = "40,85",
                       gain_trade: float = 0.0, render_resolution: str | None = None,
-                      denoise: bool = True) -> None:
+                      denoise: bool = True, capture_resolution: str | None = None) -> None:
     from glowsim.perception.data import make_dataset
     from glowsim.scene.views import parse_resolution
 
@@ -25,7 +25,9 @@ def data_make_command(out: Path, images: int, seed: int, views_per_scene: int, s
                         radius=_band(radius, "--radius"), elevation=_band(elevation, "--elevation"),
                         gain_trade=gain_trade,
                         render_resolution=None if render_resolution is None
-                        else parse_resolution(render_resolution), denoise=denoise)
+                        else parse_resolution(render_resolution), denoise=denoise,
+                        capture_resolution=None if capture_resolution is None
+                        else parse_resolution(capture_resolution))
     c = info["counts"]
     click.echo(f"wrote {c['train']['images']} training and {c['val']['images']} validation images "
                f"({c['train']['annotations'] + c['val']['annotations']} boxes) to {out} "

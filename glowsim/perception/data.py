@@ -113,6 +113,16 @@ class DataConfig:
     #: glowsim.scene.render.RenderSettings.denoise) before the camera sees it. Off in the data sets
     #: made before it; `make_dataset` turns it on.
     denoise: bool = False
+    #: The size the camera captures at: the render upsampled by an integer factor (each render
+    #: pixel a k×k block of the same radiance) before the camera model sees it, so that a render
+    #: at the stored size passes through the camera at the benchmark's 640×480 — its glare, its
+    #: per-pixel noise and clipping, then the detector's own area mean — at a fraction of the
+    #: render and denoise cost. None: the render's own size.
+    capture_resolution: tuple[int, int] | None = None
+
+    @property
+    def capture_size(self) -> tuple[int, int]:
+        return tuple(self.capture_resolution or self.render_resolution)
 
     def validate(self) -> None:
         if self.images < 2:
@@ -133,6 +143,11 @@ class DataConfig:
         if rw % w or rh % h or rw // w != rh // h:
             raise UserError(f"render resolution {rw}x{rh} must be an integer multiple of the "
                             f"output resolution {w}x{h}", "use e.g. --resolution 320x240")
+        cw, ch = self.capture_size
+        if cw % rw or ch % rh or cw // rw != ch // rh:
+            raise UserError(f"capture resolution {cw}x{ch} must be an integer multiple of the "
+                            f"render resolution {rw}x{rh}",
+                            "use e.g. --render-resolution 320x240 --capture-resolution 640x480")
 
     def to_dict(self) -> dict[str, Any]:
         from glowsim.perception import wb_error
@@ -141,7 +156,7 @@ class DataConfig:
         # defaults added later are left out, so that data sets made before them still match
         for key, default in (("metering", "frame"), ("radius", [0.35, 0.60]),
                              ("elevation", [40.0, 85.0]), ("gain_trade", 0.0),
-                             ("denoise", False)):
+                             ("denoise", False), ("capture_resolution", None)):
             if d[key] == default:
                 del d[key]
         # the white-balance errors change every capture: a folder made before them (with
@@ -193,7 +208,9 @@ def split_scenes(n_scenes: int, val_fraction: float, seed: int) -> set[int]:
 
 class Capturer:
     """The camera, loaded once: auto-exposure convergence, a change of options, one capture at
-    640×480, reduction to the working size by the detector's own k×k area mean.
+    the capture size (`DataConfig.capture_size`, by default the render's: 640×480; a smaller
+    render is upsampled to it first), reduction to the working size by the detector's own k×k
+    area mean.
 
     `mode` says which options the capture uses:
     - "perturbed": the auto-converged options, perturbed (`perturb`), with the auto white
@@ -213,7 +230,8 @@ class Capturer:
         self.cam = Camera(cfg.camera)
         self.defaults = CameraParams.default()
         self.start = self.defaults.replace(auto_exposure=True, auto_white_balance=True)
-        self.k = cfg.render_resolution[0] // cfg.resolution[0]
+        self.up = cfg.capture_size[0] // cfg.render_resolution[0]
+        self.k = cfg.capture_size[0] // cfg.resolution[0]
         self.metering = cfg.metering
         self.gain_trade = cfg.gain_trade
 
@@ -293,7 +311,12 @@ class Capturer:
     def __call__(self, hdr: np.ndarray, seed: int, mode: str | float = "perturbed",
                  objects: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """uint8 H×W×3 at the working size, and the options (converged and used). `objects`
-        (bool H×W, the objects' pixels) is what object metering meters on."""
+        (bool H×W, the objects' pixels) is what object metering meters on. Both are at the render's
+        size; with a larger capture size they are upsampled to it first."""
+        if self.up > 1:
+            hdr = upsample_nearest(hdr, self.up)
+            if objects is not None:
+                objects = upsample_nearest(objects, self.up)
         prep = self.cam.prepare(hdr)
         converged, params, wb = self._options(prep, seed, mode, objects)
         cap = self.cam.capture(prep, params, derive_seed(seed, "capture"),
@@ -305,6 +328,11 @@ class Capturer:
         eff = cap.effective[0] if getattr(cap, "effective", None) else params
         record = {"converged": converged.to_dict(), "params": eff.to_dict()}
         return arr, record if wb is None else {**record, "white_balance_error": wb}
+
+
+def upsample_nearest(a: np.ndarray, k: int) -> np.ndarray:
+    """An H×W(×C) array with each pixel repeated into a k×k block: (kH)×(kW)(×C)."""
+    return np.repeat(np.repeat(a, k, axis=0), k, axis=1)
 
 
 def _scale_ann(ann: dict[str, Any], s: float, cat_ids: dict[str, int], names: tuple[str, ...]) -> dict[str, Any] | None:
@@ -340,7 +368,7 @@ def _make_scene(i: int, n_views: int, cfg: DataConfig, out: Path, capturer: Capt
                      denoise=cfg.denoise, progress=False)   # through the shared render cache: a re-run re-captures only
         views = load_render(work / "render")
         cat_ids = {n: k + 1 for k, n in enumerate(DEFAULT_CLASSES)}
-        s = 1.0 / capturer.k
+        s = cfg.resolution[0] / cfg.render_resolution[0]     # annotations are the render's
         records = []
         for v in views:
             arr, cam = capturer(v.hdr, derive_seed(cfg.seed, "data", "capture", i, v.index),
@@ -488,13 +516,18 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                  elevation: tuple[float, float] = (40.0, 85.0),
                  gain_trade: float = 0.0,
                  render_resolution: tuple[int, int] | None = None,
-                 denoise: bool = True) -> dict[str, Any]:
+                 denoise: bool = True,
+                 capture_resolution: tuple[int, int] | None = None) -> dict[str, Any]:
     """Render and capture the in-distribution data set into `out`; returns dataset.json's content.
 
     The scenes are rendered and captured at `render_resolution` (default twice `resolution`, so
     640×480 as the benchmark's frames for the default 320×240) and area-reduced to `resolution`;
     `render_resolution == resolution` stores the captures unreduced (a 640×480 set serves a
     detector of either input size: its training reduces a larger image by the same area mean).
+    `capture_resolution` (default: the render's size), an integer multiple of the render's, is
+    the size the camera captures at: the render upsampled to it (`DataConfig.capture_resolution`),
+    e.g. 320×240 renders captured at 640×480, a quarter of the path tracer's and the denoiser's
+    work for the same camera.
     `denoise` (default on): each render is denoised as the benchmark's are, so that the training
     frames carry the camera's noise and not the path tracer's (at 4 spp its speckle is several
     times the sensor's; docs/perception.md).
@@ -519,7 +552,11 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                      metering=metering or ("objects" if family_variant == "lamp" else "frame"),
                      radius=tuple(float(x) for x in radius),
                      elevation=tuple(float(x) for x in elevation), gain_trade=float(gain_trade),
-                     denoise=bool(denoise))
+                     denoise=bool(denoise),
+                     capture_resolution=None if capture_resolution is None
+                     or tuple(capture_resolution) == (twice if render_resolution is None
+                                                      else tuple(render_resolution))
+                     else tuple(capture_resolution))
     cfg.validate()
     out = ensure_writable_dir(Path(out))
     cfg_path = out / "config.json"
@@ -559,7 +596,9 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
                            f" --elevation {cfg.elevation[0]:g},{cfg.elevation[1]:g}"
                            if {"radius", "elevation"} & cfg.to_dict().keys() else "")
                         + (f" --gain-trade {cfg.gain_trade:g}" if cfg.gain_trade else "")
-                        + ("" if cfg.denoise else " --no-denoise")),
+                        + ("" if cfg.denoise else " --no-denoise")
+                        + (f" --capture-resolution {cfg.capture_size[0]}x{cfg.capture_size[1]}"
+                           if cfg.capture_resolution else "")),
             "perturbations": [list(p) for p in PERTURBATIONS],
             "white_balance_error": cfg.to_dict()["white_balance_error"],
             "lighting": lighting_counts(records),

@@ -312,3 +312,53 @@ def test_a_folder_made_through_another_camera_is_refused(fakes, monkeypatch, tmp
     assert D.camera_digest("d435") != info["config"]["camera_config"]
     with pytest.raises(UserError, match="other settings"):
         _make(tmp_path)
+
+
+def test_a_capture_size_above_the_render_upsamples_the_render_first():
+    """--capture-resolution: a 160x120 render captured at 320x240 is the 320x240 capture of the
+    render with each pixel repeated into a 2x2 block (same bytes, same options), area-reduced to
+    the stored size; objects metering sees the mask upsampled the same way."""
+    rng = np.random.default_rng(3)
+    hdr = rng.uniform(0.05, 0.4, (120, 160, 3)).astype(np.float32)
+    hdr[40:60, 100:140] = 80.0                                   # a lamp
+    objects = np.zeros((120, 160), bool)
+    objects[10:50, 10:60] = True
+    up = D.Capturer(D.DataConfig(images=2, seed=0, render_resolution=(160, 120),
+                                 capture_resolution=(320, 240), resolution=(160, 120),
+                                 metering="objects"))
+    ref = D.Capturer(D.DataConfig(images=2, seed=0, render_resolution=(320, 240),
+                                  resolution=(160, 120), metering="objects"))
+    assert (up.up, up.k, ref.up, ref.k) == (2, 2, 1, 2)
+    a, rec_a = up(hdr, 5, objects=objects)
+    b, rec_b = ref(D.upsample_nearest(hdr, 2), 5, objects=D.upsample_nearest(objects, 2))
+    assert a.shape == (120, 160, 3) and np.array_equal(a, b) and rec_a == rec_b
+    assert D.upsample_nearest(objects, 2).shape == (240, 320)
+
+
+def test_capture_resolution_is_checked_and_recorded_only_when_set():
+    from glowsim.errors import UserError
+
+    base = D.DataConfig(images=2, seed=0)
+    assert "capture_resolution" not in base.to_dict() and base.capture_size == (640, 480)
+    cfg = D.DataConfig(images=2, seed=0, render_resolution=(320, 240), capture_resolution=(640, 480))
+    assert cfg.to_dict()["capture_resolution"] == [640, 480]
+    cfg.validate()
+    with pytest.raises(UserError, match=r"capture resolution 500x480 must be an integer multiple "
+                                        r"of the render resolution 320x240"):
+        D.DataConfig(images=2, seed=0, render_resolution=(320, 240),
+                     capture_resolution=(500, 480)).validate()
+
+
+def test_capture_resolution_renders_small_and_keeps_the_boxes_at_the_render_scale(fakes, tmp_path):
+    """--render-resolution 64x48 --capture-resolution 128x96: the scenes are rendered at 64x48
+    (the capturer upsamples them), the boxes stay the render's, the command records the option."""
+    info = _make(tmp_path, resolution=(64, 48), render_resolution=(64, 48),
+                 capture_resolution=(128, 96))
+    assert fakes.last[2] == (64, 48)
+    assert info["config"]["capture_resolution"] == [128, 96]
+    assert "--render-resolution 64x48" in info["command"] and "--capture-resolution 128x96" in info["command"]
+    train, _ = load_split(tmp_path, "train")
+    assert np.allclose(train[0].boxes[0], [100, 60, 180, 100])
+    same = _make(tmp_path / "same", resolution=(64, 48), render_resolution=(64, 48),
+                 capture_resolution=(64, 48))          # the render's own size: the option is moot
+    assert "capture_resolution" not in same["config"] and "--capture-resolution" not in same["command"]
