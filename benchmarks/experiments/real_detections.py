@@ -83,19 +83,27 @@ def main(argv: list[str] | None = None) -> int:
     from glowsim.perception.weights import load_detector
     from glowsim.sensor.stats import jpeg_round_trip
 
-    torch.set_num_threads(1)
-    detector = load_detector()
-    names = tuple(detector.config.classes)
-    result: dict[str, dict[str, object]] = {}
-    for cond, folder in FOLDERS.items():
+    rerun = f"(run: glowsim bench --strategy default,auto --out {args.bench})"
+    inputs = {}
+    for cond, folder in FOLDERS.items():   # every input checked before the detector is loaded
         files = sorted(glob.glob(str(args.reference / folder / "*.jpg")))
         sims = sorted(glob.glob(str(args.bench / "images" / cond / "view_[0-9][0-9][0-9].png")))
         if not files:
             sys.exit(f"real_detections: no captures in {args.reference / folder} "
                      f"(pass --reference the folder that holds {', '.join(FOLDERS.values())})")
         if not sims:
-            sys.exit(f"real_detections: no {cond} frames in {args.bench / 'images' / cond} "
-                     f"(run: glowsim bench --strategy default,auto --out {args.bench})")
+            sys.exit(f"real_detections: no {cond} frames in {args.bench / 'images' / cond} {rerun}")
+        inputs[cond] = (files, sims)
+    run = json.loads((args.bench / "results.json").read_text())
+    missing = [c for c in FOLDERS if c not in run["strategies"]]
+    if missing:
+        sys.exit(f"real_detections: {args.bench} has no '{missing[0]}' strategy {rerun}")
+
+    torch.set_num_threads(1)
+    detector = load_detector()
+    names = tuple(detector.config.classes)
+    result: dict[str, dict[str, object]] = {}
+    for cond, (files, sims) in inputs.items():
         real_images = [np.asarray(Image.open(f).convert("RGB")) for f in files]
         real_dets = detect_all(detector, real_images)
         real = classes_reported(real_dets, names)
@@ -105,10 +113,6 @@ def main(argv: list[str] | None = None) -> int:
             (args.overlay / cond).mkdir(parents=True, exist_ok=True)
             for f, im, d in zip(files, real_images, real_dets):
                 draw_boxes(im, d, names).save(args.overlay / cond / (Path(f).stem + ".png"))
-        run = json.loads((args.bench / "results.json").read_text())
-        if cond not in run["strategies"]:
-            sys.exit(f"real_detections: {args.bench} has no '{cond}' strategy "
-                     f"(run: glowsim bench --strategy default,auto --out {args.bench})")
         correct = {n: int(run["strategies"][cond]["correct_per_class"].get(n, 0)) for n in names}
         result[cond] = {"real": summarise(real, names), "simulated": summarise(sim, names),
                         "simulated_correct": correct}

@@ -545,18 +545,17 @@ def make_dataset(out: Path, images: int, seed: int, *, views_per_scene: int = 8,
         raise UserError(f"unknown --family-variant {family_variant!r}",
                         f"choose one of {', '.join(VARIANTS)}")
     twice = (2 * resolution[0], 2 * resolution[1])     # the default render size
+    render = twice if render_resolution is None else tuple(render_resolution)
     cfg = DataConfig(images=images, seed=seed, views_per_scene=views_per_scene, spp=spp,
                      resolution=tuple(resolution), val_fraction=val_fraction,
-                     render_resolution=twice if render_resolution is None else tuple(render_resolution),
+                     render_resolution=render,
                      family_variant=family_variant,
                      metering=metering or ("objects" if family_variant == "lamp" else "frame"),
                      radius=tuple(float(x) for x in radius),
                      elevation=tuple(float(x) for x in elevation), gain_trade=float(gain_trade),
                      denoise=bool(denoise),
                      capture_resolution=None if capture_resolution is None
-                     or tuple(capture_resolution) == (twice if render_resolution is None
-                                                      else tuple(render_resolution))
-                     else tuple(capture_resolution))
+                     or tuple(capture_resolution) == render else tuple(capture_resolution))
     cfg.validate()
     out = ensure_writable_dir(Path(out))
     cfg_path = out / "config.json"

@@ -70,11 +70,16 @@ def test_the_wide_halo_mixes_in_only_with_its_share(cal):
     assert cal.halo_shape((150.0, 3.0)) == {"halo_px": 150.0, "halo_exponent": 3.0}
 
 
-def test_a_bad_halo_shape_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch):
+@pytest.mark.parametrize("args,message", [
+    (["--halo", "0", "3"], r"^calibrate: --halo 0 3: the halo's radius and exponent"),
+    (["--colour-only"], r"^calibrate: --colour-only needs --start-from FILE --start-all"),
+])
+def test_a_bad_option_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch, args, message):
+    """A bad --halo shape, or --colour-only without its constants: one line, nothing written."""
     out = tmp_path / "r.json"
-    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--halo", "0", "3",
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", *args,
                                      "--out", str(out), "--figure", str(tmp_path / "f.png")])
-    with pytest.raises(SystemExit, match=r"^calibrate: --halo 0 3: the halo's radius and exponent"):
+    with pytest.raises(SystemExit, match=message):
         cal.main()
     assert not out.exists() and not (tmp_path / "f.png").exists()
 
@@ -244,15 +249,6 @@ def test_veil_ablation_summarises_dark_and_far_field(repo_script):
     assert s["far_p50"] == pytest.approx(np.percentile(y, 50), abs=0.6)
     assert s["far_p90"] == pytest.approx(np.percentile(y, 90), abs=0.6)
     assert 0.0 < s["frac_dark_outer"] < 1.0 and s["mean_y"] > 10.0
-
-
-def test_colour_only_without_its_constants_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch):
-    out = tmp_path / "r.json"
-    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--colour-only",
-                                     "--out", str(out), "--figure", str(tmp_path / "f.png")])
-    with pytest.raises(SystemExit, match=r"^calibrate: --colour-only needs --start-from FILE --start-all"):
-        cal.main()
-    assert not out.exists() and not (tmp_path / "f.png").exists()
 
 
 def test_colour_only_moves_the_lamp_colour_and_keeps_the_constants(cal, tmp_path, monkeypatch):
