@@ -428,18 +428,22 @@ def strategies_cmd() -> None:
               help="detector weights (default: assets/models/detector.pt)")
 @click.option("--flow", "flow", type=click.Path(path_type=Path), default=None,
               help="flow weights (default: assets/models/flow.pt)")
+@click.option("--root-seed", "root_seed", type=int, default=None,
+              help="replace the protocol's root seed (views, noise, optimiser): another draw of "
+                   "the experiment, for error bars; default out: out/bench/PROTOCOL-seedN")
 @click.option("--no-progress", is_flag=True, help="no progress bar")
 def bench_cmd(strategy: str | None, protocol: str | None, scene: Path | None, out: Path | None,
               suite: str | None, jobs: int | None, executor: str, address: str | None,
               threads: int, device: str, detector: Path | None, flow: Path | None,
-              no_progress: bool) -> None:
+              root_seed: int | None, no_progress: bool) -> None:
     """Run strategies on every view of a protocol (or of a suite's scenes); write results.json,
     table.md, images, figures."""
     from glowsim.bench.runner import bench_command
 
     bench_command(strategy=strategy, protocol=protocol, scene=scene, out=out, jobs=jobs,
                   threads=threads, device=device, detector=detector, flow=flow,
-                  progress=not no_progress, suite=suite, executor=executor, address=address)
+                  progress=not no_progress, suite=suite, executor=executor, address=address,
+                  root_seed=root_seed)
 
 
 @cli.command("report", short_help="Rebuild table.md and the figures of a bench folder.",

@@ -331,11 +331,21 @@ def protocol_path(name_or_path: str | Path) -> Path:
     return path
 
 
-def load_protocol(name_or_path: str | Path) -> Protocol:
-    """Read and validate a protocol by name (benchmarks/protocols/NAME.toml) or by path."""
+def load_protocol(name_or_path: str | Path, root_seed: int | None = None) -> Protocol:
+    """Read and validate a protocol by name (benchmarks/protocols/NAME.toml) or by path.
+
+    ``root_seed`` replaces the file's before anything derives from it: another draw of the same
+    experiment (views, sensor noise, optimiser), for error bars over seeds. A ``[views] seed``
+    written in the file stays as written."""
     path = protocol_path(name_or_path)
     shown = _shown(path)
     data = read_toml(path, shown, "the protocol", "see docs/strategies.md for the protocol format")
+    if root_seed is not None:
+        if isinstance(root_seed, bool) or not isinstance(root_seed, int) or root_seed < 0:
+            raise UserError(f"--root-seed must be an integer >= 0, got {root_seed!r}",
+                            f"pass e.g. --root-seed 1 (the protocol's own is "
+                            f"{data.get('root_seed', 'unset')})")
+        data = {**data, "root_seed": root_seed}
     protocol = _parse(data, _where(shown), path.stem)
     return _with_source(protocol, path)
 

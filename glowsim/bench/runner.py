@@ -212,18 +212,25 @@ def bench_command(strategy: str | None, protocol: str | None, scene: Path | None
                   out: Path | None, jobs: int | None = None, threads: int = 1, device: str = "cpu",
                   detector: Path | None = None, flow: Path | None = None,
                   progress: bool = True, suite: str | None = None, executor: str = "local",
-                  address: str | None = None) -> BenchRun:
+                  address: str | None = None, root_seed: int | None = None) -> BenchRun:
     """`glowsim bench`: parse the names, run, print where the results are and the totals."""
     from glowsim.bench.protocol import load_protocol
     from glowsim.bench.results import upper_bounds
+    from glowsim.errors import UserError
     from glowsim.strategies.registry import STRATEGIES
 
     names = STRATEGIES.select(strategy) if strategy else None
     settings = dict(jobs=jobs, threads=threads, device=device, detector_weights=detector,
                     flow_weights=flow, progress=progress, executor=executor, address=address)
     if suite is not None:
+        if root_seed is not None:
+            raise UserError("--root-seed and --suite: a suite's scenes carry their own seeds",
+                            "leave --root-seed out, or run one protocol without --suite")
         return _suite_command(suite, protocol, scene, out, names, settings)
-    proto = load_protocol(protocol or "paper")
+    proto = load_protocol(protocol or "paper", root_seed=root_seed)
+    if out is None and root_seed is not None:
+        suffix = "" if scene is None else f"-{Path(scene).stem}"
+        out = Path("out") / "bench" / f"{proto.name}{suffix}-seed{root_seed}"
     config = make_config(proto, names, scene=scene, out=out, **settings)
     run = run_benchmark(config)
     n_views = len(run.results["views"])

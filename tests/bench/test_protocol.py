@@ -276,3 +276,44 @@ def test_the_docstring_example_is_a_valid_protocol():
     protocol = Protocol.from_dict(data, source="docstring")
     check_protocol_views(protocol)
     assert protocol.optimizer.budget == 250
+
+
+def test_root_seed_override_is_another_draw_of_the_same_experiment(tmp_path):
+    from glowsim.bench.renders import protocol_poses
+
+    base = load_protocol("paper40")
+    other = load_protocol("paper40", root_seed=7)
+    assert other.root_seed == 7 and base.root_seed == 2024
+    assert other.views.seed == derive_seed(7, "views") != base.views.seed
+    assert other.fingerprint() != base.fingerprint()
+    # the same experiment: only the seeds differ
+    a, b = base.to_dict(), other.to_dict()
+    for d in (a, b):
+        d.pop("root_seed"), d["views"].pop("seed")
+    assert a == b
+    assert [v.target for v in protocol_poses(base)] != [v.target for v in protocol_poses(other)]
+    assert load_protocol("paper40", root_seed=2024) == base
+    # a [views] seed written in the file stays as written
+    pinned = load_protocol(_write(tmp_path, _set("views", "seed", 11)), root_seed=7)
+    assert pinned.root_seed == 7 and pinned.views.seed == 11
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True])
+def test_root_seed_override_must_be_a_non_negative_integer(bad):
+    with pytest.raises(UserError, match=r"--root-seed must be an integer >= 0"):
+        load_protocol("ci", root_seed=bad)
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--protocol", "ci", "--root-seed", "-1"], "--root-seed must be an integer >= 0, got -1"),
+    (["--suite", "severe", "--protocol", "ci", "--root-seed", "1"],
+     "--root-seed and --suite: a suite's scenes carry their own seeds"),
+])
+def test_bench_root_seed_mistakes_are_one_line(tmp_path, capsys, args, expected):
+    from glowsim.cli import main
+
+    out = tmp_path / "out"
+    rc = main(["bench", "--no-progress", "--out", str(out), *args])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err and err.count("\n") == 1, err
+    assert expected in err and not out.exists()
