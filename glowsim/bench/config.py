@@ -82,10 +82,11 @@ def protocol_where(protocol: Protocol) -> str:
 
 
 def make_config(protocol: Protocol, strategies: Sequence[str] | None = None,
-                scene: Path | str | None = None, out: Path | str | None = None, **kw: Any
-                ) -> BenchConfig:
+                scene: Path | str | None = None, out: Path | str | None = None,
+                seeded: bool = False, **kw: Any) -> BenchConfig:
     """A BenchConfig with the defaults of ``glowsim bench``: the protocol's scene, the paper's four
-    strategies, ``out/bench/<protocol>`` (``-<scene>`` when the scene is overridden)."""
+    strategies, ``out/bench/<protocol>`` (``-<scene>`` when the scene is overridden, then
+    ``-seed<N>`` when ``seeded``: the root seed was given on the command line)."""
     from glowsim.strategies.paper import PAPER_STRATEGIES
     from glowsim.strategies.registry import STRATEGIES
 
@@ -102,6 +103,8 @@ def make_config(protocol: Protocol, strategies: Sequence[str] | None = None,
         scene_path = Path(scene)
     if out is None:
         suffix = "" if scene is None else f"-{scene_path.stem}"
+        if seeded:
+            suffix += f"-seed{protocol.root_seed}"
         out = Path("out") / "bench" / f"{protocol.name}{suffix}"
     executor = kw.pop("executor", "local") or "local"
     if executor not in EXECUTORS:

@@ -228,10 +228,8 @@ def bench_command(strategy: str | None, protocol: str | None, scene: Path | None
                             "leave --root-seed out, or run one protocol without --suite")
         return _suite_command(suite, protocol, scene, out, names, settings)
     proto = load_protocol(protocol or "paper", root_seed=root_seed)
-    if out is None and root_seed is not None:
-        suffix = "" if scene is None else f"-{Path(scene).stem}"
-        out = Path("out") / "bench" / f"{proto.name}{suffix}-seed{root_seed}"
-    config = make_config(proto, names, scene=scene, out=out, **settings)
+    config = make_config(proto, names, scene=scene, out=out, seeded=root_seed is not None,
+                         **settings)
     run = run_benchmark(config)
     n_views = len(run.results["views"])
     recs = run.results["strategies"]

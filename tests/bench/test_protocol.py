@@ -317,3 +317,17 @@ def test_bench_root_seed_mistakes_are_one_line(tmp_path, capsys, args, expected)
     err = capsys.readouterr().err
     assert rc == 2 and "Traceback" not in err and err.count("\n") == 1, err
     assert expected in err and not out.exists()
+
+
+def test_a_given_root_seed_names_the_default_results_folder(tmp_path):
+    from pathlib import Path
+
+    from glowsim.bench.config import make_config
+
+    plain = make_config(load_protocol("ci"), ["default"])
+    seeded = make_config(load_protocol("ci", root_seed=7), ["default"], seeded=True)
+    scene = make_config(load_protocol("ci", root_seed=7), ["default"], seeded=True,
+                        scene="scenes/ablations/plain_objects.xml")
+    assert Path(plain.out) == Path("out/bench/ci")
+    assert Path(seeded.out) == Path("out/bench/ci-seed7")
+    assert Path(scene.out) == Path("out/bench/ci-plain_objects-seed7")
