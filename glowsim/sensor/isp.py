@@ -294,20 +294,33 @@ def tone_power(x: torch.Tensor, p: torch.Tensor, cfg: IspConfig, ip: bool = Fals
 
 def _sigma_pass(w: torch.Tensor, b: float, k: float, dim: int, ip: bool = False) -> torch.Tensor:
     """One 3-tap sigma-filter pass along ``dim`` (-1: W, -2: H), edges replicated: each neighbour
-    counts with weight β·exp(k·(255·Δ)²), Δ its difference from the centre. ``ip``: the no-grad
-    path, on four temporaries instead of a dozen (same operations in the same order, same bits)."""
-    pad = (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1)
-    p = F.pad(w, pad, mode="replicate")
+    counts with weight β·exp(k·(255·Δ)²), Δ its difference from the centre.
+
+    ``ip``: the no-grad path, same bits. A pair of neighbours shares its weight (the upper
+    neighbour's Δ of pixel i is, negated, the lower neighbour's Δ of pixel i + 1, and squaring
+    drops the sign exactly), so the weights are computed once per pair, n − 1 along ``dim``, and
+    both sides read them shifted; at the replicated edges Δ = 0 and the weight is β. Half the
+    exponentials of the grad path, which computes each side's own (the capture's costliest step).
+    """
     n = w.shape[dim]
-    lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
     if not ip:
+        p = F.pad(w, (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1), mode="replicate")
+        lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
         g_lo = torch.exp((lo - w).square() * k) * b
         g_hi = torch.exp((hi - w).square() * k) * b
         return (w + g_lo * lo + g_hi * hi) / (1.0 + g_lo + g_hi)
-    g_lo = (lo - w).square_().mul_(k).exp_().mul_(b)
-    g_hi = (hi - w).square_().mul_(k).exp_().mul_(b)
+    shape = list(w.shape)
+    shape[dim] = n + 1
+    g = w.new_empty(shape)                             # g[j]: the weight of the pair (j − 1, j)
+    g.narrow(dim, 0, 1).fill_(b)
+    g.narrow(dim, n, 1).fill_(b)
+    torch.sub(w.narrow(dim, 1, n - 1), w.narrow(dim, 0, n - 1), out=g.narrow(dim, 1, n - 1))
+    g.narrow(dim, 1, n - 1).square_().mul_(k).exp_().mul_(b)
+    g_lo, g_hi = g.narrow(dim, 0, n), g.narrow(dim, 1, n)
+    p = F.pad(w, (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1), mode="replicate")
+    lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
     den = (g_lo + 1.0).add_(g_hi)
-    num = g_lo.mul_(lo).add_(w).add_(g_hi.mul_(hi))
+    num = torch.mul(g_lo, lo).add_(w).add_(torch.mul(g_hi, hi))
     return num.div_(den)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
 import torch
 
 from glowsim.sensor.isp import IspConfig, noise_filter
@@ -52,3 +53,12 @@ def test_gradcheck():
 def test_in_place_path_gives_the_same_bits():
     w = _noisy_step(3.0, 40.0)
     assert torch.equal(noise_filter(w.clone(), IspConfig(), ip=True), noise_filter(w, IspConfig()))
+
+
+@pytest.mark.parametrize("shape", [(1, 3, 3, 3), (2, 3, 7, 11), (1, 3, 48, 64)])
+def test_in_place_path_gives_the_same_bits_on_random_frames(shape):
+    # the fast path shares each neighbour pair's weight; the grad path computes both sides' own
+    gen = torch.Generator().manual_seed(sum(shape))
+    w = torch.rand(shape, generator=gen) * 0.2 + 0.4       # differences of a few code values
+    for cfg in (IspConfig(), dataclasses.replace(IspConfig(), nr_passes=3, nr_spread=0.7)):
+        assert torch.equal(noise_filter(w.clone(), cfg, ip=True), noise_filter(w, cfg))
