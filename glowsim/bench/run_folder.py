@@ -72,7 +72,14 @@ def git_commit() -> str | None:
 
 def run_identity(config: Any, scene_hash: str, components: dict[str, Any]
                  ) -> dict[str, Any]:
-    """What makes two runs' items interchangeable; ``run.json`` holds it."""
+    """What makes two runs' items interchangeable; ``run.json`` holds it. The components are the
+    runner's (sensor, detector, flow) and the weights the selected strategies load of their own
+    (``Strategy.weights_identity``: the learned policy's digest)."""
+    from glowsim.strategies.registry import STRATEGIES
+
+    components = dict(components)
+    for name in config.strategies:
+        components.update(STRATEGIES.get(name).weights_identity())
     return {"format": RUN_FORMAT, "protocol": config.protocol.to_dict(),
             "scene": display_path(config.scene), "scene_hash": scene_hash,
             "code": code_version(), "components": components,

@@ -263,6 +263,13 @@ class Strategy(ABC):
         """Choose the options for the view behind ``context``."""
 
     @classmethod
+    def weights_identity(cls) -> dict[str, str]:
+        """The digests of the weights the strategy loads beyond the detector and the flow (the
+        runner's components), by key, e.g. ``{"policy_sha256": ...}``: part of a run's identity,
+        so a results folder never mixes items made with two versions of them. Default: none."""
+        return {}
+
+    @classmethod
     def expected_frames(cls, settings: Any) -> int:
         """About how many frames the strategy evaluates per view under the protocol's optimiser
         ``settings``: a scheduling hint only (the runner starts its costliest groups first), never

@@ -25,6 +25,8 @@ docs/learned-control.md gives the training and the results.
 """
 from __future__ import annotations
 
+import hashlib
+
 from pathlib import Path
 from typing import Any, ClassVar, Sequence
 
@@ -210,6 +212,21 @@ class LearnedStrategy(Strategy):
     @classmethod
     def expected_frames(cls, settings: Any) -> int:
         return max(0, min(MAX_FRAMES, int(getattr(settings, "budget", MAX_FRAMES))) - 1)
+
+    @classmethod
+    def weights_identity(cls) -> dict[str, str]:
+        """The policy's digest: the shipped file's sha256 (checked against its manifest here, so
+        a missing or unlisted file is a one-line error before any item runs), or, for a policy
+        set in the process, the sha256 of its parameters."""
+        if cls.policy is not None:
+            h = hashlib.sha256()
+            for key, t in cls.policy.state_dict().items():
+                h.update(key.encode() + b"\0" + t.detach().cpu().contiguous().numpy().tobytes())
+            return {"policy_sha256": "in-process:" + h.hexdigest()}
+        from glowsim.perception.weights import sha256_file
+
+        shipped_policy()
+        return {"policy_sha256": sha256_file(default_policy_path())}
 
     def run(self, context: StrategyContext) -> StrategyResult:
         policy = type(self).policy or shipped_policy()

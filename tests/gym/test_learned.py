@@ -67,6 +67,30 @@ def test_the_bench_runs_learned_within_ten_frames(tmp_path, random_policy):
         [v["x"] for v in rec["views"]]                      # deterministic
 
 
+def test_the_policy_is_part_of_the_run_identity(tmp_path, monkeypatch):
+    # a results folder must never mix items of two policies: the policy's digest is in the
+    # run's components (results.json) and a resume with another policy is refused
+    renders = bench_fakes.write_renders(tmp_path / "renders", n_views=2)
+    monkeypatch.setattr(learned.LearnedStrategy, "policy", policy(0))
+    first = _run(tmp_path, renders)
+    digest = first["components"]["policy_sha256"]
+    assert digest.startswith("in-process:")
+    monkeypatch.setattr(learned.LearnedStrategy, "policy", policy(1))
+    with pytest.raises(UserError, match="other components"):
+        _run(tmp_path, renders)                              # the same out folder
+    (tmp_path / "other").mkdir()
+    assert _run(tmp_path / "other", renders)["components"]["policy_sha256"] != digest
+
+
+def test_a_run_without_learned_records_no_policy(tmp_path):
+    renders = bench_fakes.write_renders(tmp_path / "renders", n_views=2)
+    (tmp_path / "tiny.toml").write_text(bench_fakes.TINY_PROTOCOL.format(seed=3))
+    cfg = make_config(load_protocol(tmp_path / "tiny.toml"), ("default",),
+                      out=tmp_path / "out", renders=renders, progress=False)
+    res = load_results(run_benchmark(cfg, bench_fakes.components).out)
+    assert "policy_sha256" not in res["components"]
+
+
 def test_learned_never_exceeds_the_protocol_budget(tmp_path, random_policy):
     renders = bench_fakes.write_renders(tmp_path / "renders", n_views=3)
     res = _run(tmp_path, renders, "population = 3\niterations = 2")     # budget 5
@@ -164,6 +188,7 @@ def test_the_shipped_policy_is_in_the_manifest_and_runs_in_milliseconds():
 
     entry = read_manifest(path.parent)["files"][path.name]
     assert entry["kind"] == "policy" and entry["command"].startswith("python benchmarks/rl/")
+    assert learned.LearnedStrategy.weights_identity() == {"policy_sha256": entry["sha256"]}
     assert entry["training"]["train_seconds"] > 0 and "general" in entry["data"]["variants"]
     net = learned.load_policy()
     f = torch.zeros(3, *net.frame_size[::-1], dtype=torch.uint8)
