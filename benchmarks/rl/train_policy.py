@@ -131,12 +131,18 @@ def main(argv=None) -> int:
     eval_s = time.perf_counter() - t2
     print("held-out:", json.dumps(ev), f"({eval_s:.0f} s)", flush=True)
 
+    from glowsim.perception.data import camera_digest
+    from glowsim.perception.weights import default_path, sha256_file
+
     command = "python benchmarks/rl/train_policy.py " + " ".join(shlex.quote(a) for a in
                                                                  (argv or sys.argv[1:]))
     entry = {"command": command.strip(),
              "data": {"source": source.description, "views": len(source),
                       "variants": list(variants), "family_seeds_from": source.refs[0].label,
-                      "resolution": [320, 240], "spp": 16, "protocol": "ci (paper7, scoring)"},
+                      "resolution": [320, 240], "spp": 16, "protocol": "ci (paper7, scoring)",
+                      # what made the frames and the reward: retrain when either changes
+                      "camera_config": camera_digest("d435"),
+                      "reward_detector_sha256": sha256_file(default_path("detector"))},
              "training": {"algorithm": "stable-baselines3 PPO", "timesteps": args.timesteps,
                           "envs": args.envs, "n_steps": args.n_steps,
                           "batch_size": args.batch_size, "epochs": args.epochs, "lr": args.lr,

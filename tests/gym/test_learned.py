@@ -189,6 +189,14 @@ def test_the_shipped_policy_is_in_the_manifest_and_runs_in_milliseconds():
     entry = read_manifest(path.parent)["files"][path.name]
     assert entry["kind"] == "policy" and entry["command"].startswith("python benchmarks/rl/")
     assert learned.LearnedStrategy.weights_identity() == {"policy_sha256": entry["sha256"]}
+    # trained through the shipped camera, with the shipped detector giving the reward
+    from glowsim.perception.data import camera_digest
+    from glowsim.perception.weights import default_path, sha256_file
+
+    assert entry["data"]["camera_config"] == camera_digest("d435"), \
+        "the shipped policy was trained through another d435 preset: retrain it (docs/learned-control.md)"
+    assert entry["data"]["reward_detector_sha256"] == sha256_file(default_path("detector")), \
+        "the shipped policy was trained with another detector's reward: retrain it (docs/learned-control.md)"
     assert entry["training"]["train_seconds"] > 0 and "general" in entry["data"]["variants"]
     net = learned.load_policy()
     f = torch.zeros(3, *net.frame_size[::-1], dtype=torch.uint8)
