@@ -303,9 +303,9 @@ def _sigma_pass(w: torch.Tensor, b: float, k: float, dim: int, ip: bool = False)
     exponentials of the grad path, which computes each side's own (the capture's costliest step).
     """
     n = w.shape[dim]
+    p = F.pad(w, (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1), mode="replicate")
+    lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
     if not ip:
-        p = F.pad(w, (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1), mode="replicate")
-        lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
         g_lo = torch.exp((lo - w).square() * k) * b
         g_hi = torch.exp((hi - w).square() * k) * b
         return (w + g_lo * lo + g_hi * hi) / (1.0 + g_lo + g_hi)
@@ -317,8 +317,6 @@ def _sigma_pass(w: torch.Tensor, b: float, k: float, dim: int, ip: bool = False)
     torch.sub(w.narrow(dim, 1, n - 1), w.narrow(dim, 0, n - 1), out=g.narrow(dim, 1, n - 1))
     g.narrow(dim, 1, n - 1).square_().mul_(k).exp_().mul_(b)
     g_lo, g_hi = g.narrow(dim, 0, n), g.narrow(dim, 1, n)
-    p = F.pad(w, (1, 1, 0, 0) if dim == -1 else (0, 0, 1, 1), mode="replicate")
-    lo, hi = p.narrow(dim, 0, n), p.narrow(dim, 2, n)
     den = (g_lo + 1.0).add_(g_hi)
     num = torch.mul(g_lo, lo).add_(w).add_(torch.mul(g_hi, hi))
     return num.div_(den)

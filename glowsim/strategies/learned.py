@@ -26,7 +26,6 @@ docs/learned-control.md gives the training and the results.
 from __future__ import annotations
 
 import hashlib
-
 from pathlib import Path
 from typing import Any, ClassVar, Sequence
 
