@@ -38,6 +38,7 @@ import numpy as np
 
 from glowsim.bench.config import Components, ComponentsFactory
 from glowsim.bench.executor import Workers, prepare_process, progress_bar
+from glowsim.bench.run_folder import source_sha256, strategy_weights
 from glowsim.bench.worker import SceneRun, Unit, Worker
 from glowsim.errors import UserError
 
@@ -112,13 +113,14 @@ class _Actor:
         config = runs[0].config
         prepare_process(config.threads)
         self.workers = Workers(runs, factory(config), worker_class=_RemoteWorker)
+        self.strategies = tuple(dict.fromkeys(s for r in runs for s in r.config.strategies))
 
     def identity(self) -> dict[str, Any]:
-        """What must match the driver's: the item sources and the components' identity."""
-        from glowsim.bench.run_folder import source_sha256
-
+        """What must match the driver's: the item sources, the components' identity and the
+        strategies' own weights."""
         return {"source_sha256": source_sha256(),
                 "components": self.workers.components.identity,
+                "weights": strategy_weights(self.strategies),
                 "host": socket.gethostname(), "pid": os.getpid()}
 
     def run(self, unit: Unit, data: dict[str, Any]) -> list[tuple[str, Any, Any]]:
@@ -143,8 +145,9 @@ def _unit_data(run: SceneRun, views: Sequence[int], coco_cache: dict[int, Any],
             "coco": coco_cache[index]}
 
 
-def _check_identity(got: dict[str, Any], components: Components) -> None:
-    from glowsim.bench.run_folder import source_sha256
+def _check_identity(got: dict[str, Any], components: Components, weights: dict[str, str]) -> None:
+    """Refuse actors whose sources, components or strategies' own weights (``weights``: the
+    driver's ``strategy_weights``, e.g. the learned policy's digest) differ from the driver's."""
 
     if got["source_sha256"] != source_sha256():
         raise UserError(f"the Ray worker on {got['host']} runs other glowsim sources "
@@ -154,6 +157,10 @@ def _check_identity(got: dict[str, Any], components: Components) -> None:
         raise UserError(f"the Ray worker on {got['host']} has other models or sensor "
                         f"({got['components']}, the driver {components.identity})",
                         "install the same weights on every node (assets/models/)")
+    if got.get("weights") != weights:
+        raise UserError(f"the Ray worker on {got['host']} has other strategy weights "
+                        f"({got.get('weights')}, the driver {weights})",
+                        "install the same assets/models/ (policy.pt included) on every node")
 
 
 def run_units_ray(runs: Sequence[SceneRun], components: Components, factory: ComponentsFactory,
@@ -173,8 +180,9 @@ def run_units_ray(runs: Sequence[SceneRun], components: Components, factory: Com
         actor_class = ray.remote(num_cpus=1, max_restarts=MAX_RESTARTS,
                                  max_task_retries=MAX_TASK_RETRIES)(_Actor)
         handles = [actor_class.remote(list(runs), factory) for _ in range(n)]
+        weights = strategy_weights(dict.fromkeys(s for r in runs for s in r.config.strategies))
         for got in ray.get([h.identity.remote() for h in handles]):
-            _check_identity(got, components)
+            _check_identity(got, components, weights)
         workers = Workers(runs, components)       # the driver's own: it writes every file
         coco: dict[int, Any] = {}
         data_refs: dict[tuple[int, tuple[int, ...]], Any] = {}

@@ -75,16 +75,24 @@ def run_identity(config: Any, scene_hash: str, components: dict[str, Any]
     """What makes two runs' items interchangeable; ``run.json`` holds it. The components are the
     runner's (sensor, detector, flow) and the weights the selected strategies load of their own
     (``Strategy.weights_identity``: the learned policy's digest)."""
-    from glowsim.strategies.registry import STRATEGIES
-
-    components = dict(components)
-    for name in config.strategies:
-        components.update(STRATEGIES.get(name).weights_identity())
+    components = dict(components, **strategy_weights(config.strategies))
     return {"format": RUN_FORMAT, "protocol": config.protocol.to_dict(),
             "scene": display_path(config.scene), "scene_hash": scene_hash,
             "code": code_version(), "components": components,
             "torch_threads": int(config.threads), "device": str(config.device),
             "renders": None if config.renders is None else display_path(config.renders)}
+
+
+def strategy_weights(strategies: Any) -> dict[str, str]:
+    """The digests of the weights the named strategies load of their own
+    (``Strategy.weights_identity``), merged: what a run's identity adds to the components, and
+    what every Ray actor must hold the same of as the driver."""
+    from glowsim.strategies.registry import STRATEGIES
+
+    out: dict[str, str] = {}
+    for name in strategies:
+        out.update(STRATEGIES.get(name).weights_identity())
+    return out
 
 
 def identity_hash(identity: dict[str, Any]) -> str:

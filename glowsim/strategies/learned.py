@@ -106,6 +106,9 @@ class PolicyNet(nn.Module):
     (clipped). ``config``: ``names`` (the search space's option names, in its order),
     ``frame_size`` (width, height), ``hidden``, ``max_step``."""
 
+    #: the sha256 of the file it was loaded from (`load_policy`), None for one built in-process
+    sha256: str | None = None
+
     def __init__(self, config: dict[str, Any]) -> None:
         super().__init__()
         self.config = dict(config)
@@ -171,6 +174,7 @@ def load_policy(path: Path | str | None = None) -> PolicyNet:
     except RuntimeError as exc:
         raise UserError(f"policy weights {path} do not fit this version's policy "
                         f"({str(exc).splitlines()[0]})", hint) from None
+    net.sha256 = digest           # the file's digest, as verified: the run identity names it
     return net.eval()
 
 
@@ -222,10 +226,7 @@ class LearnedStrategy(Strategy):
             for key, t in cls.policy.state_dict().items():
                 h.update(key.encode() + b"\0" + t.detach().cpu().contiguous().numpy().tobytes())
             return {"policy_sha256": "in-process:" + h.hexdigest()}
-        from glowsim.perception.weights import sha256_file
-
-        shipped_policy()
-        return {"policy_sha256": sha256_file(default_policy_path())}
+        return {"policy_sha256": shipped_policy().sha256}
 
     def run(self, context: StrategyContext) -> StrategyResult:
         policy = type(self).policy or shipped_policy()

@@ -241,3 +241,23 @@ def test_the_exported_actor_is_sb3s_deterministic_policy(tmp_path, repo_script):
     assert venv.envs[0].episode.frames == 1
     shutil.rmtree(tmp_path / "m")
     torch.set_num_threads(threads)
+
+
+def test_a_ray_actor_with_another_policy_is_refused(monkeypatch):
+    # the Ray executor compares each actor's identity with the driver's: the strategies' own
+    # weights (the policy's digest) are part of it, so a node holding another policy.pt is refused
+    from glowsim.bench.config import Components
+    from glowsim.bench.ray_executor import _check_identity
+    from glowsim.bench.run_folder import source_sha256, strategy_weights
+
+    monkeypatch.setattr(learned.LearnedStrategy, "policy", policy(0))
+    driver = strategy_weights(("default", "learned"))
+    assert set(driver) == {"policy_sha256"} and strategy_weights(("default", "nf_grad")) == {}
+    comps = Components(camera=None, perception=None, identity={"detector_sha256": "d"})
+    actor = {"source_sha256": source_sha256(), "components": dict(comps.identity),
+             "weights": dict(driver), "host": "node-1", "pid": 1}
+    _check_identity(actor, comps, driver)                   # the same policy: accepted
+    monkeypatch.setattr(learned.LearnedStrategy, "policy", policy(1))
+    actor["weights"] = strategy_weights(("learned",))
+    with pytest.raises(UserError, match="other strategy weights"):
+        _check_identity(actor, comps, driver)
