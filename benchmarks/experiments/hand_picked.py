@@ -237,7 +237,10 @@ def main() -> None:
     n_objects = n_unoccluded = 0
     detectable = {c: [0, 0] for c in categories}   # class: [found by some setting, objects]
     t0 = time.time()
-    for view in bench_views(render_dir, cam, views):
+    from tqdm import tqdm
+
+    for view in tqdm(bench_views(render_dir, cam, views), total=len(views), unit="view",
+                     desc=f"{len(settings)} settings", mininterval=10):
         v, anns, gt = view.index, view.annotations, view.ground_truth   # gt in the order of anns
         unocc = np.array([a.get("visible_fraction", 1.0) >= UNOCCLUDED for a in anns], bool) & ~gt.ignore
         n_objects += int(np.sum(~gt.ignore))
