@@ -229,21 +229,24 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
         start: dict[str, float], max_evals: int, fit_ambient: bool = False,
         detail_weight: float = 0.0, fit_vignetting: bool = False,
         structure_weight: float = 0.0, ref_auto: dict | None = None, auto_weight: float = 0.0,
-        fit_halo: bool = False) -> tuple[dict[str, float], dict[str, float], float]:
+        fit_halo: bool = False, fit_glare: bool = True
+        ) -> tuple[dict[str, float], dict[str, float], float]:
     """Bounded Nelder–Mead on (log K, η[, γ_ref][, log L][, log ambient scale][, n][, η_h]); returns
     constants, statistics, loss. With ``auto_weight`` the auto condition's statistics against
     ``ref_auto`` enter the loss too (the same terms, times that weight): the camera's own
     auto-exposure sees where the light falls as the default options cannot."""
     from scipy.optimize import minimize
 
-    k_lamp = 2 + int(fit_gamma)
+    k_gamma = 1 + int(fit_glare)           # z: log K[, η][, γ_ref][, log L][, log amb][, n][, η_h]
+    k_lamp = k_gamma + int(fit_gamma)
     k_amb = k_lamp + int(fit_lamp)
     k_vig = k_amb + int(fit_ambient)
     k_halo = k_vig + int(fit_vignetting)
 
     def unpack(z):
-        return {"radiometric_constant": math.exp(z[0]), "glare_fraction": z[1],
-                "gamma_reference": z[2] if fit_gamma else start["gamma_reference"],
+        return {"radiometric_constant": math.exp(z[0]),
+                "glare_fraction": z[1] if fit_glare else start["glare_fraction"],
+                "gamma_reference": z[k_gamma] if fit_gamma else start["gamma_reference"],
                 "lamp_radiance": math.exp(z[k_lamp]) if fit_lamp else start.get("lamp_radiance", lamp0),
                 "ambient_scale": math.exp(z[k_amb]) if fit_ambient else start.get("ambient_scale", 1.0),
                 "glare_tint": start.get("glare_tint", (1.0, 1.0, 1.0)),
@@ -271,9 +274,11 @@ def fit(views: list[View], ref: dict[str, float], lamp0: float, fit_lamp: bool, 
               f"std {s['std_y']:5.1f} halo {[round(h) if math.isfinite(h) else None for h in s['halo']]}  loss {err:.4f}", flush=True)
         return err
 
-    z0 = [math.log(start["radiometric_constant"]), start["glare_fraction"]]
-    bounds = [(math.log(10.0), math.log(1e8)), (0.005, ETA_MAX)]
-    steps = [0.7, 0.08]
+    z0, bounds, steps = [math.log(start["radiometric_constant"])], [(math.log(10.0), math.log(1e8))], [0.7]
+    if fit_glare:
+        z0.append(start["glare_fraction"])
+        bounds.append((0.005, ETA_MAX))
+        steps.append(0.08)
     if fit_gamma:
         z0.append(start["gamma_reference"])
         bounds.append((2.0, 4.5))
@@ -602,6 +607,10 @@ def main() -> None:
     ap.add_argument("--fit-vignetting", action="store_true",
                     help="fit the lens's relative illumination cos^n θ too, with the dark fraction of "
                          "the frame's edges and corners (beyond 0.75 of the half diagonal) in the loss")
+    ap.add_argument("--hold-camera", action="store_true",
+                    help="hold the camera (the glare's share and shape, the vignetting) at the preset: "
+                         "only the scene's light (K·L, and with --fit-ambient the room's) moves, so "
+                         "the data set and the detector trained through the camera stay valid")
     ap.add_argument("--no-tint", action="store_true", help="keep the lamp grey (no colour fit)")
     ap.add_argument("--colour-only", action="store_true",
                     help="fit only the lamp's colour, at the constants of --start-from --start-all "
@@ -677,6 +686,14 @@ def main() -> None:
                       if k in ("lamp_radiance", "lamp_colour_raw")
                       or (args.start_all and k in ("radiometric_constant", "glare_fraction", "halo_fraction",
                                                    "ambient_scale", "vignetting_exponent"))})
+    if args.hold_camera:            # the camera as it ships; the fit moves the scene's light only
+        if args.fit_vignetting or args.halo is not None or args.beta or args.core_px:
+            sys.exit("calibrate: --hold-camera holds the glare and the vignetting; drop --fit-vignetting, "
+                     "--halo, --beta and --core-px")
+        start.update(glare_fraction=d.optics.glare_fraction, halo_fraction=d.optics.halo_fraction,
+                     glare_tint=tuple(d.optics.glare_tint),
+                     vignetting_exponent=d.optics.vignetting_exponent)
+        args.beta, args.core_px = [d.optics.glare_exponent], [d.optics.glare_core_px]
     best = None
     if args.no_fit:                 # evaluate the preset as it is: the table and the figure
         beta = d.optics.glare_exponent
@@ -707,7 +724,7 @@ def main() -> None:
                                 args.fit_gamma, start, args.max_evals,
                                 args.fit_ambient and ambients is not None, args.fit_detail,
                                 args.fit_vignetting, args.fit_structure, ref_auto, args.fit_auto,
-                                args.halo is not None)
+                                args.halo is not None, fit_glare=not args.hold_camera)
         values.update(glare_exponent=beta, glare_core_px=core, **halo_shape(args.halo))
         print(f"  -> loss {loss:.4f}")
         if best is None or loss < best[2]:
@@ -730,7 +747,7 @@ def main() -> None:
                                 args.fit_gamma, values, args.max_evals // 2,
                                 args.fit_ambient and ambients is not None, args.fit_detail,
                                 args.fit_vignetting, args.fit_structure, ref_auto, args.fit_auto,
-                                args.halo is not None)
+                                args.halo is not None, fit_glare=not args.hold_camera)
         values.update(glare_exponent=beta, glare_core_px=core, **halo_shape(args.halo))
     sim_imgs, auto_imgs = simulate(views, values), simulate(views, values, auto=True)
     sim, sim_auto = measure(sim_imgs, jpeg=True), measure(auto_imgs, jpeg=True)  # the figure's
