@@ -73,6 +73,7 @@ def test_the_wide_halo_mixes_in_only_with_its_share(cal):
 @pytest.mark.parametrize("args,message", [
     (["--halo", "0", "3"], r"^calibrate: --halo 0 3: the halo's radius and exponent"),
     (["--colour-only"], r"^calibrate: --colour-only needs --start-from FILE --start-all"),
+    (["--hold-camera", "--beta", "2"], r"^calibrate: --hold-camera holds the glare and the vignetting"),
 ])
 def test_a_bad_option_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch, args, message):
     """A bad --halo shape, or --colour-only without its constants: one line, nothing written."""
@@ -270,3 +271,25 @@ def test_colour_only_moves_the_lamp_colour_and_keeps_the_constants(cal, tmp_path
     got = json.loads((tmp_path / "r.json").read_text())["fitted"]
     assert got["radiometric_constant"] == 5000.0 and got["glare_fraction"] == 0.3
     assert got["glare_exponent"] == 3.0 and got["lamp_colour_raw"] != [1.0, 1.0, 1.0]
+
+
+def test_hold_camera_moves_only_the_scene_s_light(cal, tmp_path, monkeypatch):
+    """--hold-camera: the glare's share and shape and the vignetting stay the preset's (so the data
+    set and the detector trained through the camera stay valid); K, which --write-scene puts into
+    the scene's light, is fitted."""
+    if not cal.REFERENCE.exists():
+        pytest.skip("the reference captures (../shared/reference) are not on this machine")
+    import json
+
+    from glowsim.sensor.presets import preset
+
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--hold-camera", "--no-tint",
+                                     "--max-evals", "5", "--out", str(tmp_path / "r.json"),
+                                     "--figure", str(tmp_path / "f.png")])
+    cal.main()
+    got = json.loads((tmp_path / "r.json").read_text())["fitted"]
+    o = preset("d435").optics
+    assert got["glare_fraction"] == o.glare_fraction and got["halo_fraction"] == o.halo_fraction
+    assert got["glare_exponent"] == o.glare_exponent and got["glare_core_px"] == o.glare_core_px
+    assert got["vignetting_exponent"] == o.vignetting_exponent
+    assert got["radiometric_constant"] != preset("d435").pixel.radiometric_constant
