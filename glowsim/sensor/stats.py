@@ -283,6 +283,25 @@ def far_percentiles(y: np.ndarray, dist: np.ndarray) -> tuple[float, float]:
     return float(p50), float(p90)
 
 
+def far_colour(x: np.ndarray, dist: np.ndarray | None = None) -> tuple[float, float]:
+    """(R/G, B/G) of the far field of image x (H, W, 3), 0–255: mean R over mean G and mean B over
+    mean G of the pixels farther than `FAR_PX` from the blown-out region with luma ≥ 10 and no
+    channel blown out — the colour of the light that reaches the table away from the lamp (under a
+    fixed white balance, the room's light's colour). ``dist``: `distance_from_blown(x)` if already
+    computed. NaN when nothing is blown out or no pixel qualifies."""
+    x = np.asarray(x, dtype=np.float64)
+    d = distance_from_blown(x) if dist is None else dist
+    if d is None:
+        return float("nan"), float("nan")
+    m = (d > FAR_PX) & (luma(x) >= NOISE_LUMA[0]) & ~blown_out(x)
+    if not m.any():
+        return float("nan"), float("nan")
+    r, g, b = x[m].mean(0)
+    if g <= 0:
+        return float("nan"), float("nan")
+    return float(r / g), float(b / g)
+
+
 def lamp_offset(blown: np.ndarray) -> float:
     """`lamp_off`: the distance of the centroid of the blown-out pixels (`blown`, (H, W) bool)
     from the frame's centre over half the diagonal (0 centred, about 1 in a corner); NaN without a

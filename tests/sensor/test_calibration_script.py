@@ -168,13 +168,20 @@ def test_write_scene_holds_the_camera_constant_and_moves_the_light(cal, tmp_path
                      '    <default name="lamp_radiance" value="1, 1, 1"/>\n</scene>\n')
     values = {"radiometric_constant": 4000.0, "lamp_radiance": 100.0, "ambient_scale": 2.0,
               "lamp_colour_raw": (1.0, 1.0, 1.0)}
-    lamp, amb = cal.write_scene(values, scene, (1.0, 1.0, 1.0), 0.02, 1000.0)
+    assert cal.scene_ambient(scene) == (0.02, 0.02, 0.02)              # a grey value
+    lamp, amb = cal.write_scene(values, scene, (1.0, 1.0, 1.0), cal.scene_ambient(scene), 1000.0)
     assert values["radiometric_constant"] == 1000.0 and values["ambient_scale"] == 1.0
     assert lamp == pytest.approx((400.0, 400.0, 400.0), rel=1e-6)       # 100 × 4000 / 1000
-    assert amb == pytest.approx(0.02 * 2.0 * 4.0)
+    assert amb == pytest.approx((0.16, 0.16, 0.16))                     # 0.02 × 2 × 4
     text = scene.read_text()
-    assert 'name="ambient" value="0.16"' in text and 'value="400, 400, 400"' in text
-    assert cal.scene_ambient(scene) == pytest.approx(0.16)
+    assert 'name="ambient" value="0.16, 0.16, 0.16"' in text and 'value="400, 400, 400"' in text
+    assert cal.scene_ambient(scene) == pytest.approx((0.16, 0.16, 0.16))
+    # a coloured room light (the benchmark scene's: the lamp's colour) keeps its colour
+    values = {"radiometric_constant": 2000.0, "lamp_radiance": 100.0, "ambient_scale": 0.5,
+              "lamp_colour_raw": (1.0, 1.0, 1.0)}
+    _, amb = cal.write_scene(values, scene, (1.0, 1.0, 1.0), (0.5, 0.1, 0.1), 1000.0)
+    assert amb == pytest.approx((0.5, 0.1, 0.1))
+    assert cal.scene_ambient(scene) == pytest.approx((0.5, 0.1, 0.1))
 
 
 def test_a_statistic_out_of_reach_costs_a_bounded_amount(cal):
@@ -293,3 +300,22 @@ def test_hold_camera_moves_only_the_scene_s_light(cal, tmp_path, monkeypatch):
     assert got["glare_exponent"] == o.glare_exponent and got["glare_core_px"] == o.glare_core_px
     assert got["vignetting_exponent"] == o.vignetting_exponent
     assert got["radiometric_constant"] != preset("d435").pixel.radiometric_constant
+
+
+def test_far_colour_script_takes_the_median_over_frames(repo_script, tmp_path, monkeypatch):
+    """benchmarks/calibration/far_colour.py: the median of each frame's far-field colour; a frame
+    with no lamp counts as NaN and is left out; a missing reference folder is one line."""
+    mod = repo_script("benchmarks/calibration/far_colour.py")
+
+    def frame(rg: float) -> np.ndarray:
+        img = np.zeros((240, 320, 3), np.uint8)
+        img[...] = (round(40 * rg), 40, 40)
+        img[:20, :20] = 255
+        return img
+
+    got = mod.median_colour([frame(1.0), frame(2.0), frame(1.5), np.full((60, 80, 3), 40, np.uint8)])
+    assert got["red_green"] == pytest.approx(1.5) and got["blue_green"] == pytest.approx(1.0)
+    assert got["frames"] == 4
+    monkeypatch.setattr("sys.argv", ["far_colour.py", "--reference", str(tmp_path / "nowhere")])
+    with pytest.raises(SystemExit, match="^far_colour: no reference folder"):
+        mod.main()

@@ -176,3 +176,20 @@ def test_the_real_captures_reproduce_the_reference_medians(folder):
     assert got["images"] == len(files)
     for k, v in README[folder].items():
         assert got[k] == pytest.approx(v, rel=0.05), k
+
+
+def test_far_colour_is_the_far_field_s_colour():
+    """A blown-out disc in one corner, a pink band near it and a field of known colour far from
+    it: far_colour sees only the far field (more than 80 px out, luma >= 10, nothing blown)."""
+    from glowsim.sensor.stats import far_colour
+
+    img = np.zeros((240, 320, 3), np.uint8)
+    img[...] = (60, 30, 45)                       # the far field: R/G 2.0, B/G 1.5
+    yy, xx = np.mgrid[:240, :320]
+    r = np.hypot(yy - 20, xx - 20)
+    img[r < 50] = (200, 60, 60)                   # a reddish ring near the lamp (within 80 px)
+    img[r < 20] = 255                             # the blown-out lamp
+    img[200:, 280:] = 3                           # dark pixels (luma < 10) are left out
+    rg, bg = far_colour(img)
+    assert rg == pytest.approx(2.0) and bg == pytest.approx(1.5)
+    assert all(np.isnan(v) for v in far_colour(np.full((60, 80, 3), 40, np.uint8)))   # no lamp
