@@ -538,15 +538,20 @@ def write_preset(values: dict[str, float]) -> None:
     path.write_text(text)
 
 
-def scene_ambient(scene: Path) -> float:
+def scene_ambient(scene: Path) -> tuple[float, float, float]:
+    """The scene's room light, linear sRGB (a grey value as three equal ones)."""
     m = re.search(r'<default\s+name="ambient"\s+value="([^"]+)"', scene.read_text())
     if not m:
         sys.exit(f"calibrate: {scene} has no <default name=\"ambient\" .../>")
-    return float(m.group(1))
+    v = [float(x) for x in m.group(1).split(",")]
+    if len(v) not in (1, 3):
+        sys.exit(f"calibrate: {scene}: ambient {m.group(1)!r} is neither a grey value nor an RGB triple")
+    return (v[0],) * 3 if len(v) == 1 else (v[0], v[1], v[2])
 
 
-def write_scene(values: dict, scene: Path, base: tuple[float, float, float], ambient0: float,
-                k_camera: float) -> tuple[tuple[float, float, float], float]:
+def write_scene(values: dict, scene: Path, base: tuple[float, float, float],
+                ambient0: tuple[float, float, float], k_camera: float
+                ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """Put the fitted light into the scene file with the camera's radiometric constant held at
     ``k_camera`` (the preset's): a render is linear in its emitters and the camera in K, so K·L
     is what the fit determines, and holding K keeps every other scene's exposure as it was. The
@@ -554,12 +559,12 @@ def write_scene(values: dict, scene: Path, base: tuple[float, float, float], amb
     the fitted factor × K_fit / k_camera. Returns (lamp, ambient) as written."""
     f = values["radiometric_constant"] / k_camera
     lamp = tuple(v * f for v in lamp_rgb(values, base))
-    amb = ambient0 * values.get("ambient_scale", 1.0) * f
+    amb = tuple(a * values.get("ambient_scale", 1.0) * f for a in ambient0)
     text = scene.read_text()
     text, n1 = re.subn(r'(<default\s+name="lamp_radiance"\s+value=")[^"]+(")',
                        lambda m: m.group(1) + ", ".join(f"{v:.4g}" for v in lamp) + m.group(2), text)
     text, n2 = re.subn(r'(<default\s+name="ambient"\s+value=")[^"]+(")',
-                       lambda m: m.group(1) + f"{amb:.4g}" + m.group(2), text)
+                       lambda m: m.group(1) + ", ".join(f"{v:.4g}" for v in amb) + m.group(2), text)
     if n1 != 1 or n2 != 1:
         sys.exit(f"calibrate: cannot find the lamp_radiance and ambient defaults in {scene}")
     scene.write_text(text)
@@ -776,7 +781,8 @@ def main() -> None:
             base = tuple(scene_lamp) if (lamp0 == 1.0 and len(scene_lamp) == 3) else (1.0, 1.0, 1.0)
             lamp, amb = write_scene(values, scene, base, scene_ambient(scene),
                                     d.pixel.radiometric_constant)
-            print(f"wrote lamp_radiance {', '.join(f'{v:.4g}' for v in lamp)} and ambient {amb:.4g} "
+            print(f"wrote lamp_radiance {', '.join(f'{v:.4g}' for v in lamp)} and ambient "
+                  f"{', '.join(f'{v:.4g}' for v in amb)} "
                   f"into {scene}")
         write_preset(values)
         print("wrote the calibrated constants into glowsim/sensor/presets.py")

@@ -20,8 +20,9 @@
   boards and wooden blocks as distractors.
 
   Parameters (pass them with glowsim; only these are accepted):
-    ambient        grey radiance of the room's own light (the dark lab's: what lights the table
-                   away from the lamp)
+    ambient        radiance of the room's light, linear sRGB (the lamp's light returned by the
+                   dark lab's ceiling: what lights the table away from the lamp); a grey value
+                   is accepted too
     lamp_radiance  radiance of the lamp's diffuser, linear sRGB; a grey value is accepted too
   Both levels are calibrated with the sensor model against the real captures, default and auto
   (benchmarks/calibration/calibrate.py with its write-scene switch: the brightness, the blown-out area, the halo,
@@ -31,16 +32,27 @@
   No sensor and no integrator: glowsim builds each view's sensor and path tracer.
 -->
 <scene version="3.0.0">
-    <default name="ambient" value="1.105"/>
-    <default name="lamp_radiance" value="2011, 368, 413.8"/>
+    <default name="ambient" value="8.697, 1.816, 1.981"/>
+    <default name="lamp_radiance" value="1806, 377.1, 411.4"/>
 
-    <!-- ambient: the room's light, about 1/330 of the lamp's radiance (green). The low sampling
-         weight spends most light samples on the lamp (the noisy part; the ambient is found by
-         BSDF sampling) and does not change the expected image. -->
-    <emitter type="constant" id="ambient_light">
-        <rgb name="radiance" value="$ambient"/>
-        <float name="sampling_weight" value="0.1"/>
-    </emitter>
+    <!-- the room's light (`ambient`): the lab is dark but for the lamp, so what lights the table
+         away from the lamp is the lamp's light returned by the room, the ceiling above all. A
+         rectangle 2.5 m across, 1.95 m above the table top (a 2.7 m ceiling over a 0.75 m high
+         table), centred over the lamp and facing down, stands for the lit part of the ceiling.
+         Its colour is the lamp's (the real captures' far field is as pink as the lamp's halo
+         under the fixed 4600 K white balance and neutral under auto white balance:
+         docs/sensor-model.md), its level calibrated. It replaced a constant grey environment,
+         which lit the table and the floor beyond it alike, from every direction, in grey. -->
+    <shape type="rectangle" id="ceiling_light">
+        <transform name="to_world">
+            <scale x="1.25" y="1.25" z="1"/>
+            <rotate x="1" angle="180"/>
+            <translate z="1.95"/>
+        </transform>
+        <emitter type="area">
+            <rgb name="radiance" value="$ambient"/>
+        </emitter>
+    </shape>
 
     <!-- ======================================================================== scenery -->
     <shape type="rectangle" id="table">

@@ -24,9 +24,11 @@ def test_the_room_ablation_is_the_benchmark_scene_in_a_closed_room():
     bench = _shapes(REPO / "scenes" / "tabletop_backlit.xml")
     room_path = REPO / "scenes" / "ablations" / "backlit_room.xml"
     room = _shapes(room_path)
-    assert set(room) == set(bench) | ROOM
-    # every shape of the benchmark but the floor (resized to the room) is the same XML
-    assert [k for k in bench if k != "floor" and room[k] != bench[k]] == []
+    # the closed room replaces the benchmark's room light (its ceiling patch) with walls and a
+    # ceiling that return the lamp's light; every other shape of the benchmark but the floor
+    # (resized to the room) is the same XML
+    assert set(room) == (set(bench) - {"ceiling_light"}) | ROOM
+    assert [k for k in bench if k not in ("floor", "ceiling_light") and room[k] != bench[k]] == []
     root = ET.parse(room_path).getroot()
     assert not [e for e in root.iter("emitter") if e.get("type") == "constant"]   # a closed room blocks it
     walls = [s for s in root.iter("shape") if s.get("id") in ROOM]

@@ -34,8 +34,9 @@ def _load(path):
     return load_scene(path)
 
 
-def _world_hulls(scene, skip=("table", "floor")):
-    """Convex footprints (xy) of every mesh in a loaded Mitsuba scene, by shape id."""
+def _world_hulls(scene, skip=("table", "floor", "ceiling_light")):
+    """Convex footprints (xy) of every mesh on the table of a loaded Mitsuba scene, by shape id
+    (the table, the floor and the room's ceiling light left out)."""
     out = {}
     for shape in scene.shapes():
         if shape.id() in skip or not shape.is_mesh():
@@ -322,9 +323,13 @@ def test_benchmark_lamp_is_an_emitter(bench):
     assert len(lamp) == 1 and lamp[0].emitter() is not None
     d = bench.spec.defaults
     assert {"lamp_radiance", "ambient"} <= set(d)
-    # the lamp outshines the room's light by a wide margin (842x at the defaults calibrated
-    # with the near-black table; the severe rule's own number: tests/scene/test_general.py)
-    assert _grey(d["lamp_radiance"]) >= 300 * float(d["ambient"])
+    # the room's light is the ceiling patch over the table (the lamp's light returned by the
+    # room), facing down; the lamp outshines it by a wide margin in radiance (the severe rule's
+    # own number, in irradiance at the table: tests/scene/test_general.py)
+    ceiling = [s for s in bench.scene.shapes() if s.id() == "ceiling_light"]
+    assert len(ceiling) == 1 and ceiling[0].emitter() is not None
+    assert ceiling[0].bbox().min.z > 1.5
+    assert _grey(d["lamp_radiance"]) >= 100 * _grey(d["ambient"])
     assert not bench.spec.has_integrator
 
 

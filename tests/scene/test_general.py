@@ -65,17 +65,28 @@ def test_never_the_benchmark_lamp_or_table(members):
 
 
 def test_the_benchmark_scene_is_severe_by_the_rule():
-    """The rule's number applied to the benchmark scene's own defaults (its lamp radiance and
-    ambient, read from the file): ~650 since the scene's light was calibrated with the table at
-    its measured near-black reflectance, several times the threshold and some twenty times a
-    lamp in a lit room (at most ~30; docs/perception.md)."""
-    text = (REPO / "scenes" / "tabletop_backlit.xml").read_text()
-    lamp = tuple(float(v) for v in re.search(r'name="lamp_radiance" value="([^"]+)"', text).group(1).split(","))
-    ambient = float(re.search(r'name="ambient" value="([^"]+)"', text).group(1))
-    bench = FamilyScene(seed=0, variant="x", layout="x", room=Room(ambient, ()), lights=(),
+    """The rule's number applied to the benchmark scene's own light (its lamp radiance, and its
+    room light: the ceiling patch's radiance and geometry, read from the file): several times the
+    threshold and some ten times a lamp in a lit room (at most ~30; docs/perception.md)."""
+    import xml.etree.ElementTree as ET
+
+    from glowsim.scene.family_desc import CeilingLight
+
+    path = REPO / "scenes" / "tabletop_backlit.xml"
+    root = ET.parse(path).getroot()
+    defaults = {d.get("name"): d.get("value") for d in root.iter("default")}
+    lamp = tuple(float(v) for v in defaults["lamp_radiance"].split(","))
+    room = tuple(float(v) for v in defaults["ambient"].split(","))
+    (ceiling,) = [s for s in root.iter("shape") if s.get("id") == "ceiling_light"]
+    assert ceiling.find("emitter/rgb").get("value") == "$ambient"
+    assert not [e for e in root.iter("emitter") if e.get("type") == "constant"]
+    scale, move = ceiling.find("transform/scale"), ceiling.find("transform/translate")
+    light = CeilingLight("ceiling_light", "ambient", 2 * float(scale.get("x")), 2 * float(scale.get("y")),
+                         (0.0, 0.0, float(move.get("z"))), room)
+    bench = FamilyScene(seed=0, variant="x", layout="x", room=Room(0.0, ()), lights=(light,),
                         table=None, objects=(), distractors=(), lamp=None)
     e = table_irradiance(bench)
-    assert e == pytest.approx(math.pi * ambient)
+    assert e == pytest.approx(luminance(room) * light.width * light.depth / light.origin[2] ** 2)
     assert math.pi * luminance(lamp) / e > 3 * SEVERE_CONTRAST
 
 
