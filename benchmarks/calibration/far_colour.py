@@ -1,7 +1,7 @@
 """The colour of the far field — the light that reaches the table away from the lamp — in the real
 captures and in the simulated frames of a protocol's views, default options and auto modes.
 
-    python benchmarks/calibration/far_colour.py [--protocol paper] [--views N] [--json FILE]
+    python benchmarks/calibration/far_colour.py [--protocol paper] [--views N] [--scene XML] [--json FILE]
 
 `glowsim.sensor.stats.far_colour` (mean R / G and B / G of the pixels more than 80 px from the
 blown-out region with luma >= 10, none blown out), the median over frames: of the real D435
@@ -43,7 +43,8 @@ def real_frames(folder: Path) -> list[np.ndarray]:
     return [np.asarray(Image.open(f).convert("RGB")) for f in sorted(folder.glob("*.jpg"))]
 
 
-def simulated_frames(protocol: str, views: int | None) -> dict[str, list[np.ndarray]]:
+def simulated_frames(protocol: str, views: int | None, scene: Path | None = None
+                     ) -> dict[str, list[np.ndarray]]:
     from glowsim.bench.protocol import load_protocol
     from glowsim.bench.renders import ensure_renders, view_indices
     from glowsim.bench.views import bench_views
@@ -52,7 +53,7 @@ def simulated_frames(protocol: str, views: int | None) -> dict[str, list[np.ndar
     from glowsim.sensor.params import CameraParams
 
     proto = load_protocol(protocol)
-    scene = REPO / proto.scenes[0]
+    scene = REPO / proto.scenes[0] if scene is None else Path(scene)
     render_dir = ensure_renders(proto, scene, read_spec(scene).content_hash, progress=True)
     cam = Camera(proto.sensor.preset)
     out: dict[str, list[np.ndarray]] = {"default": [], "auto": []}
@@ -70,14 +71,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--protocol", default="paper")
     ap.add_argument("--views", type=int, default=None, help="the protocol's first N views (default all)")
+    ap.add_argument("--scene", type=Path, default=None,
+                    help="another scene in the protocol's views (default: the protocol's own)")
     ap.add_argument("--reference", type=Path, default=REFERENCE)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     if not args.reference.is_dir():
         sys.exit(f"far_colour: no reference folder {args.reference}; pass --reference DIR")
+    if args.scene is not None and not args.scene.is_file():
+        sys.exit(f"far_colour: no scene file {args.scene}; pass a Mitsuba scene XML")
     result = {"real": {c: median_colour(real_frames(args.reference / d)) for c, d in CONDITIONS},
               "simulated": {c: median_colour(f) for c, f in
-                            simulated_frames(args.protocol, args.views).items()},
+                            simulated_frames(args.protocol, args.views, args.scene).items()},
               "protocol": args.protocol, "command": "python " + " ".join(sys.argv)}
     print("| condition | far-field R/G: real / simulated | far-field B/G: real / simulated |")
     print("|---|---|---|")

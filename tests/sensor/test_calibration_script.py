@@ -319,3 +319,7 @@ def test_far_colour_script_takes_the_median_over_frames(repo_script, tmp_path, m
     monkeypatch.setattr("sys.argv", ["far_colour.py", "--reference", str(tmp_path / "nowhere")])
     with pytest.raises(SystemExit, match="^far_colour: no reference folder"):
         mod.main()
+    monkeypatch.setattr("sys.argv", ["far_colour.py", "--reference", str(tmp_path),
+                                     "--scene", str(tmp_path / "none.xml")])
+    with pytest.raises(SystemExit, match="^far_colour: no scene file"):
+        mod.main()
