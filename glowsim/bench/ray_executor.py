@@ -113,7 +113,7 @@ class _Actor:
         config = runs[0].config
         prepare_process(config.threads)
         self.workers = Workers(runs, factory(config), worker_class=_RemoteWorker)
-        self.strategies = tuple(dict.fromkeys(s for r in runs for s in r.config.strategies))
+        self.strategies = _strategies_of(runs)
 
     def identity(self) -> dict[str, Any]:
         """What must match the driver's: the item sources, the components' identity and the
@@ -145,10 +145,15 @@ def _unit_data(run: SceneRun, views: Sequence[int], coco_cache: dict[int, Any],
             "coco": coco_cache[index]}
 
 
+def _strategies_of(runs: Sequence[SceneRun]) -> tuple[str, ...]:
+    """The strategies the scene runs select, each once, in order: whose own weights the driver and
+    every actor must agree on."""
+    return tuple(dict.fromkeys(s for r in runs for s in r.config.strategies))
+
+
 def _check_identity(got: dict[str, Any], components: Components, weights: dict[str, str]) -> None:
     """Refuse actors whose sources, components or strategies' own weights (``weights``: the
     driver's ``strategy_weights``, e.g. the learned policy's digest) differ from the driver's."""
-
     if got["source_sha256"] != source_sha256():
         raise UserError(f"the Ray worker on {got['host']} runs other glowsim sources "
                         f"({got['source_sha256'][:12]}, the driver {source_sha256()[:12]})",
@@ -180,7 +185,7 @@ def run_units_ray(runs: Sequence[SceneRun], components: Components, factory: Com
         actor_class = ray.remote(num_cpus=1, max_restarts=MAX_RESTARTS,
                                  max_task_retries=MAX_TASK_RETRIES)(_Actor)
         handles = [actor_class.remote(list(runs), factory) for _ in range(n)]
-        weights = strategy_weights(dict.fromkeys(s for r in runs for s in r.config.strategies))
+        weights = strategy_weights(_strategies_of(runs))
         for got in ray.get([h.identity.remote() for h in handles]):
             _check_identity(got, components, weights)
         workers = Workers(runs, components)       # the driver's own: it writes every file

@@ -53,7 +53,8 @@ RADIUS_BINS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 0.9, 1.0)
 OUTER_RADIUS = 0.75
 # Structure statistics (`structure_stats`)
 NEAR_LAMP_PX = 40.0       # `edges`, `noise`: only pixels farther than this from the blown-out region
-FAR_PX = 80.0             # `far_p50` and `far_p90`: pixels farther than this
+FAR_PX = 80.0             # `far_p50`, `far_p90` and `far_colour`: pixels farther than this
+FAR_COLOUR_LUMA = 10.0    # `far_colour` counts pixels with at least this luma (darker: noise, no colour)
 EDGE_SIGMA_PX = 3.0       # the blur before the gradient of `edges` and of the flatness test
 EDGE_LEVEL = 1.5          # code values per pixel: a gradient above this is an edge
 NOISE_SIGMA_PX = 2.0      # `noise` is measured on Y minus its blur with this σ
@@ -293,7 +294,7 @@ def far_colour(x: np.ndarray, dist: np.ndarray | None = None) -> tuple[float, fl
     d = distance_from_blown(x) if dist is None else dist
     if d is None:
         return float("nan"), float("nan")
-    m = (d > FAR_PX) & (luma(x) >= NOISE_LUMA[0]) & ~blown_out(x)
+    m = (d > FAR_PX) & (luma(x) >= FAR_COLOUR_LUMA) & ~blown_out(x)
     if not m.any():
         return float("nan"), float("nan")
     r, g, b = x[m].mean(0)
