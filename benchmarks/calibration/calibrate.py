@@ -45,16 +45,18 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from glowsim.sensor.camera import Camera  # noqa: E402
+from glowsim.sensor.errors import SensorInputError  # noqa: E402
 from glowsim.sensor.optics import apply_psf, relative_illumination  # noqa: E402
 from glowsim.sensor.params import CameraParams  # noqa: E402
 from glowsim.sensor.presets import preset  # noqa: E402
+from glowsim.sensor.reference import CONDITIONS, default_root, load_captures  # noqa: E402
 from glowsim.sensor.stats import (HALO_RINGS_PX, image_stats, jpeg_round_trip,  # noqa: E402
                                   median_blown_axes, structure_stats, summarise,
                                   summarise_halo, summarise_structure)
 
 SCENE = REPO / "scenes" / "tabletop_backlit.xml"
-REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit" / "default_options"
-AUTO_REFERENCE = REFERENCE.parent / "auto_exposure"
+REFERENCE = default_root() / CONDITIONS["default"]
+AUTO_REFERENCE = REFERENCE.parent / CONDITIONS["auto"]
 AUTO_README = {"mean_y": 109.3, "frac_clipped": 0.080, "frac_dark": 0.036, "red_green": 1.04,
                "blue_green": 0.99}
 README_STATS = {"mean_y": 79.6, "frac_clipped": 0.065, "frac_dark": 0.160}
@@ -89,12 +91,10 @@ def halo_of(images: list[np.ndarray]) -> list[float]:
 
 
 def reference_images(folder: Path) -> list[np.ndarray]:
-    from PIL import Image
-
-    files = sorted(folder.glob("*.jpg"))
-    if not files:
+    try:
+        return load_captures(folder)
+    except SensorInputError:
         sys.exit(f"calibrate: no reference JPEGs in {folder}")
-    return [np.asarray(Image.open(f).convert("RGB")) for f in files]
 
 
 # ------------------------------------------------------------------------------------- the views

@@ -25,10 +25,11 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
+from glowsim.sensor.errors import SensorInputError  # noqa: E402
+from glowsim.sensor.reference import CONDITIONS, default_root, load_captures  # noqa: E402
 from glowsim.sensor.stats import far_colour, jpeg_round_trip  # noqa: E402
 
-REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit"
-CONDITIONS = (("default", "default_options"), ("auto", "auto_exposure"))
+REFERENCE = default_root()
 
 
 def median_colour(images) -> dict[str, float]:
@@ -38,9 +39,10 @@ def median_colour(images) -> dict[str, float]:
 
 
 def real_frames(folder: Path) -> list[np.ndarray]:
-    from PIL import Image
-
-    return [np.asarray(Image.open(f).convert("RGB")) for f in sorted(folder.glob("*.jpg"))]
+    try:
+        return load_captures(folder)
+    except SensorInputError as exc:
+        sys.exit(f"far_colour: {exc}")
 
 
 def simulated_frames(protocol: str, views: int | None, scene: Path | None = None
@@ -80,13 +82,13 @@ def main() -> None:
         sys.exit(f"far_colour: no reference folder {args.reference}; pass --reference DIR")
     if args.scene is not None and not args.scene.is_file():
         sys.exit(f"far_colour: no scene file {args.scene}; pass a Mitsuba scene XML")
-    result = {"real": {c: median_colour(real_frames(args.reference / d)) for c, d in CONDITIONS},
+    result = {"real": {c: median_colour(real_frames(args.reference / d)) for c, d in CONDITIONS.items()},
               "simulated": {c: median_colour(f) for c, f in
                             simulated_frames(args.protocol, args.views, args.scene).items()},
               "protocol": args.protocol, "command": "python " + " ".join(sys.argv)}
     print("| condition | far-field R/G: real / simulated | far-field B/G: real / simulated |")
     print("|---|---|---|")
-    for c, _ in CONDITIONS:
+    for c in CONDITIONS:
         r, s = result["real"][c], result["simulated"][c]
         print(f"| {c} | {r['red_green']:.2f} / {s['red_green']:.2f} | {r['blue_green']:.2f} / {s['blue_green']:.2f} |")
     if args.json:

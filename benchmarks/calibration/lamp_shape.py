@@ -14,7 +14,6 @@ length (docs/scene-authoring.md).
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import sys
 from pathlib import Path
@@ -41,17 +40,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     import calibrate as C
-    from PIL import Image
 
     from glowsim.sensor.camera import Camera
+    from glowsim.sensor.errors import SensorInputError
     from glowsim.sensor.hdrio import to_hwc_uint8
     from glowsim.sensor.params import CameraParams
     from glowsim.sensor.presets import preset
+    from glowsim.sensor.reference import load_captures
 
-    files = sorted(glob.glob(str(C.REFERENCE / "*.jpg")))
-    if not files:
+    try:
+        real = load_captures(C.REFERENCE)
+    except SensorInputError:
         sys.exit(f"lamp_shape: no reference JPEGs in {C.REFERENCE}")
-    real = [np.asarray(Image.open(f).convert("RGB")) for f in files]
     hdrs, _ = C.load_hdrs(C.protocol_renders("paper"), args.views)
     d = preset("d435")
     out = {"real": summary(real)}

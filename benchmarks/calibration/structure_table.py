@@ -21,10 +21,11 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
+from glowsim.sensor.errors import SensorInputError  # noqa: E402
+from glowsim.sensor.reference import CONDITIONS, default_root, load_captures  # noqa: E402
 from glowsim.sensor.stats import jpeg_round_trip, summarise_structure  # noqa: E402
 
-REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit"
-CONDITIONS = (("default", "default_options"), ("auto", "auto_exposure"))
+REFERENCE = default_root()
 # The reference README's structure statistics (median over frames, 640×480)
 README = {"default": {"edges": 0.038, "noise": 1.30, "far_p50": 39.7, "far_p90": 87.4, "lamp_off": 0.28},
           "auto": {"edges": 0.069, "noise": 0.87, "far_p50": 65.1, "far_p90": 123.0, "lamp_off": 0.28}}
@@ -50,11 +51,12 @@ def main() -> None:
     args = ap.parse_args()
 
     cols: list[tuple[str, dict]] = []
-    for name, folder in CONDITIONS:
-        files = sorted((args.reference / folder).glob("*.jpg"))
-        if not files:
+    for name, folder in CONDITIONS.items():
+        try:
+            real = load_captures(folder, root=args.reference)
+        except SensorInputError:
             sys.exit(f"structure_table: no reference JPEGs in {args.reference / folder}")
-        cols.append((f"real {name} (n={len(files)})", summarise_structure(load(files))))
+        cols.append((f"real {name} (n={len(real)})", summarise_structure(real)))
         cols.append((f"README {name}", README[name]))
     if args.sim is not None:
         files = sorted(args.sim.glob("*.png"))

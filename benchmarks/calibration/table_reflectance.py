@@ -16,14 +16,12 @@ lifts the darker one's share. This measurement set the benchmark table's reflect
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-REFERENCE = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "d435-backlit"
 #: The capture (time-stamp prefix, the same pose in both folders) and its patches: (x, y) of the
 #: top-left corner of a 12 × 12 px patch at 640 × 480, read off a 40-px grid drawn over the frame.
 CAPTURE = "2023-09-05_15_35_4"
@@ -60,21 +58,25 @@ def measure(img: np.ndarray) -> dict[str, object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from PIL import Image
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from glowsim.sensor.errors import SensorInputError
+    from glowsim.sensor.reference import CONDITIONS, capture_files, default_root, read_capture
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--reference", type=Path, default=REFERENCE)
+    ap.add_argument("--reference", type=Path, default=default_root())
     ap.add_argument("--out", type=Path, default=None, help="also write the result as JSON here")
     args = ap.parse_args(argv)
     result = {}
-    for folder in ("default_options", "auto_exposure"):
-        files = sorted(glob.glob(str(args.reference / folder / f"{CAPTURE}*.jpg")))
+    for folder in CONDITIONS.values():
+        try:
+            files = [f for f in capture_files(folder, root=args.reference) if f.name.startswith(CAPTURE)]
+        except SensorInputError:
+            files = []
         if not files:
             print(f"error: no capture {CAPTURE}* in {args.reference / folder}; pass --reference "
                   "DIR (the d435-backlit folder)", file=sys.stderr)
             return 2
-        with Image.open(files[0]) as im:
-            result[folder] = {"file": Path(files[0]).name, **measure(np.asarray(im.convert("RGB")))}
+        result[folder] = {"file": files[0].name, **measure(read_capture(files[0]))}
     for folder, r in result.items():
         print(f"{folder:16s} {r['file']}: board {r['board_luma']}, table {r['table_luma']}, "
               f"ratio {r['code_ratio']}, reflectance <= {r['reflectance_bound']}")

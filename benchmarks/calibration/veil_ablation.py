@@ -15,7 +15,6 @@ one the veil holds away from it.
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import sys
 from pathlib import Path
@@ -48,20 +47,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     import calibrate as C
-    from PIL import Image
 
     from glowsim.sensor.camera import Camera
+    from glowsim.sensor.errors import SensorInputError
     from glowsim.sensor.hdrio import to_hwc_uint8
     from glowsim.sensor.params import CameraParams
     from glowsim.sensor.presets import preset
+    from glowsim.sensor.reference import load_captures
     from glowsim.sensor.stats import jpeg_round_trip
 
     out: dict[str, dict[str, float]] = {}
     for cond, folder in (("default", C.REFERENCE), ("auto", C.AUTO_REFERENCE)):
-        files = sorted(glob.glob(str(folder / "*.jpg")))
-        if not files:
-            sys.exit(f"veil_ablation: no reference JPEGs in {folder}")
-        out[f"real, {cond}"] = summary([np.asarray(Image.open(f).convert("RGB")) for f in files])
+        try:
+            out[f"real, {cond}"] = summary(load_captures(folder))
+        except SensorInputError as exc:
+            sys.exit(f"veil_ablation: {exc}")
     hdrs, _ = C.load_hdrs(C.protocol_renders("paper"), args.views)
     d = preset("d435")
     for name, f in (("as fitted", 1.0), ("half the glare", 0.5), ("no glare", 0.0)):

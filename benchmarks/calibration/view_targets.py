@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
-REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit"
 
 
 def offsets(images) -> np.ndarray:
@@ -31,9 +30,9 @@ def offsets(images) -> np.ndarray:
 
 
 def real_offsets(folder: Path) -> np.ndarray:
-    from PIL import Image
+    from glowsim.sensor.reference import capture_files, read_capture
 
-    return offsets(np.asarray(Image.open(p).convert("RGB")) for p in sorted(folder.glob("*.jpg")))
+    return offsets(read_capture(p) for p in capture_files(folder))
 
 
 def sim_offsets(protocol, jitter: float, work: Path) -> dict[str, np.ndarray]:
@@ -70,18 +69,25 @@ def row(label: str, x: np.ndarray) -> str:
 def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(REPO))
     from glowsim.bench.protocol import load_protocol
+    from glowsim.sensor.errors import SensorInputError
+    from glowsim.sensor.reference import CONDITIONS, default_root
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jitter", type=float, nargs="+", required=True)
     ap.add_argument("--protocol", default="paper")
     ap.add_argument("--work", type=Path, default=REPO / "out" / "view_targets")
-    ap.add_argument("--reference", type=Path, default=REFERENCE)
+    ap.add_argument("--reference", type=Path, default=default_root())
     args = ap.parse_args(argv)
     protocol = load_protocol(args.protocol)
+    try:
+        real = {cond: real_offsets(args.reference / folder) for cond, folder in CONDITIONS.items()}
+    except SensorInputError as exc:
+        print(f"view_targets: {exc}", file=sys.stderr)
+        return 2
     print("| frames | lamp_off median | quartiles | frames |")
     print("|---|---|---|---|")
-    for cond, folder in (("default", "default_options"), ("auto", "auto_exposure")):
-        print(row(f"real {cond}", real_offsets(args.reference / folder)))
+    for cond, x in real.items():
+        print(row(f"real {cond}", x))
     for j in args.jitter:
         sim = sim_offsets(protocol, j, args.work)
         for cond, x in sim.items():

@@ -25,7 +25,6 @@ RINGS_PX = ((0, 64), (64, 128), (128, 192), (192, 256), (256, 384), (384, 2000))
 # luma bands (0-255 codes, the last open band the blown-out pixels, any channel >= 250): how the
 # frame's pixels divide between dark, the veil's level, the lit mid-tones and the lamp
 BANDS = ((0, 25), (25, 50), (50, 100), (100, 150), (150, 250))
-REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "d435-backlit"
 CONDITIONS = {"default": ("default_options", {}),
               "auto": ("auto_exposure", {"auto_exposure": 1, "auto_white_balance": 1})}
 
@@ -66,11 +65,11 @@ def summarise(profiles: list[dict[str, list[float]]]) -> dict[str, list[float]]:
 
 
 def real_profiles(folder: Path) -> list[dict[str, list[float]]]:
-    from PIL import Image
+    from glowsim.sensor.reference import capture_files, read_capture
 
     out = []
-    for f in sorted(folder.glob("*.jpg")):
-        img = np.asarray(Image.open(f).convert("RGB"))
+    for f in capture_files(folder):
+        img = read_capture(f)
         p = ring_profile(img)
         if p is not None:
             out.append(dict(p, bands=luma_bands(img)))
@@ -78,10 +77,12 @@ def real_profiles(folder: Path) -> list[dict[str, list[float]]]:
 
 
 def main(argv: list[str] | None = None) -> None:
+    from glowsim.sensor.reference import default_root
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--protocol", default="paper")
     ap.add_argument("--views", type=int, default=16, help="simulated views (the protocol's first N)")
-    ap.add_argument("--reference", type=Path, default=REFERENCE)
+    ap.add_argument("--reference", type=Path, default=default_root())
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if not args.reference.is_dir():
@@ -100,14 +101,21 @@ def main(argv: list[str] | None = None) -> None:
     from glowsim.io import write_json_atomic
     from glowsim.scene.load import read_spec
     from glowsim.sensor.camera import Camera
+    from glowsim.sensor.errors import SensorInputError
     from glowsim.sensor.params import CameraParams
     from glowsim.sensor.presets import preset
+    from glowsim.sensor.reference import capture_files
     from glowsim.sensor.stats import jpeg_round_trip
 
     try:
         protocol = load_protocol(args.protocol)
     except UserError as exc:
         raise SystemExit(f"--protocol {args.protocol}: {exc.one_line()}") from None
+    for folder, _ in CONDITIONS.values():   # before anything is rendered
+        try:
+            capture_files(args.reference / folder)
+        except SensorInputError as exc:
+            raise SystemExit(f"--reference {args.reference}: {exc.one_line()}") from None
     scene = Path(DEFAULT_SCENE)
     render_dir = ensure_renders(protocol, scene, read_spec(scene).content_hash, progress=True)
     views = view_indices(render_dir)[:args.views]

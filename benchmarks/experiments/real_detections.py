@@ -29,8 +29,6 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
-REFERENCE = REPO.parent / "shared" / "reference" / "d435-backlit"
-FOLDERS = {"default": "default_options", "auto": "auto_exposure"}
 
 
 def detect_all(detector, images: list[np.ndarray], batch: int = 8) -> list:
@@ -69,10 +67,12 @@ def summarise(found: list[set[str]], names: tuple[str, ...]) -> dict[str, object
 
 
 def main(argv: list[str] | None = None) -> int:
+    from glowsim.sensor.reference import CONDITIONS as FOLDERS, default_root
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--bench", type=Path, required=True,
                     help="a glowsim bench folder with the default and auto strategies' images")
-    ap.add_argument("--reference", type=Path, default=REFERENCE)
+    ap.add_argument("--reference", type=Path, default=default_root())
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--overlay", type=Path, default=None, help="write the real captures with boxes here")
     args = ap.parse_args(argv)
@@ -81,16 +81,19 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from glowsim.perception.weights import load_detector
+    from glowsim.sensor.errors import SensorInputError
+    from glowsim.sensor.reference import capture_files, read_capture
     from glowsim.sensor.stats import jpeg_round_trip
 
     rerun = f"(run: glowsim bench --strategy default,auto --out {args.bench})"
     inputs = {}
     for cond, folder in FOLDERS.items():   # every input checked before the detector is loaded
-        files = sorted(glob.glob(str(args.reference / folder / "*.jpg")))
-        sims = sorted(glob.glob(str(args.bench / "images" / cond / "view_[0-9][0-9][0-9].png")))
-        if not files:
+        try:
+            files = capture_files(args.reference / folder)
+        except SensorInputError:
             sys.exit(f"real_detections: no captures in {args.reference / folder} "
                      f"(pass --reference the folder that holds {', '.join(FOLDERS.values())})")
+        sims = sorted(glob.glob(str(args.bench / "images" / cond / "view_[0-9][0-9][0-9].png")))
         if not sims:
             sys.exit(f"real_detections: no {cond} frames in {args.bench / 'images' / cond} {rerun}")
         inputs[cond] = (files, sims)
@@ -104,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     names = tuple(detector.config.classes)
     result: dict[str, dict[str, object]] = {}
     for cond, (files, sims) in inputs.items():
-        real_images = [np.asarray(Image.open(f).convert("RGB")) for f in files]
+        real_images = [read_capture(f) for f in files]
         real_dets = detect_all(detector, real_images)
         real = classes_reported(real_dets, names)
         sim = classes_reported(detect_all(detector, [jpeg_round_trip(np.asarray(Image.open(f).convert("RGB")))

@@ -3,16 +3,16 @@ with known answers, and the real captures' medians against the reference README'
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter
 
+from glowsim.sensor.errors import SensorInputError
+from glowsim.sensor.reference import capture_files, read_capture
 from glowsim.sensor.stats import (StructureStats, jpeg_round_trip, structure_stats,
                                   summarise_structure)
 
-REFERENCE = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "d435-backlit"
 # The reference README's structure statistics: medians over all captures of each condition
 README = {
     "default_options": {"edges": 0.038, "noise": 1.30, "far_p50": 39.7, "far_p90": 87.4, "lamp_off": 0.28},
@@ -166,13 +166,12 @@ def test_jpeg_round_trip_keeps_the_frame_and_its_statistics():
 # --------------------------------------------------------------------------- the real captures
 @pytest.mark.parametrize("folder", ["default_options", "auto_exposure"])
 def test_the_real_captures_reproduce_the_reference_medians(folder):
-    from PIL import Image
-
-    files = sorted((REFERENCE / folder).glob("*.jpg"))
-    if not files:
+    try:
+        files = capture_files(folder)
+    except SensorInputError:
         pytest.skip(f"the reference captures (../shared/reference/d435-backlit/{folder}) are not on "
                     "this machine")
-    got = summarise_structure(np.asarray(Image.open(f).convert("RGB")) for f in files)
+    got = summarise_structure(read_capture(f) for f in files)
     assert got["images"] == len(files)
     for k, v in README[folder].items():
         assert got[k] == pytest.approx(v, rel=0.05), k

@@ -1,0 +1,70 @@
+"""The real D435 reference captures: where they are, and reading them.
+
+The captures of the real experiment (640×480 JPEGs, ``default_options/`` at the device defaults and
+``auto_exposure/`` with the auto modes on) live outside the repository, in
+``../shared/reference/d435-backlit/`` beside it; they are read, never copied into it.
+``$GLOWSIM_REFERENCE`` names another copy of that folder.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from glowsim.sensor.errors import SensorInputError
+
+#: The environment variable naming the ``d435-backlit`` folder (default: ``DEFAULT_ROOT``).
+REFERENCE_ENV = "GLOWSIM_REFERENCE"
+#: ``../shared/reference/d435-backlit`` beside the repository the package lives in.
+DEFAULT_ROOT = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "d435-backlit"
+#: Each capture condition's folder under the root, in the order the scripts report them.
+CONDITIONS: dict[str, str] = {"default": "default_options", "auto": "auto_exposure"}
+#: What a missing or empty folder's error says to do.
+FIX = f"pass --reference DIR, or set {REFERENCE_ENV}, to the d435-backlit folder"
+
+
+def default_root() -> Path:
+    """The ``d435-backlit`` folder: ``$GLOWSIM_REFERENCE`` when set, else ``DEFAULT_ROOT``."""
+    env = os.environ.get(REFERENCE_ENV)
+    return Path(env) if env else DEFAULT_ROOT
+
+
+def capture_folder(condition_or_folder: str | os.PathLike, root: str | os.PathLike | None = None
+                   ) -> Path:
+    """The folder of a condition: a condition's name (``"default"``, ``"auto"``) or its folder's
+    name (``"default_options"``, ``"auto_exposure"``), as a ``str``, is that folder under ``root``
+    (``default_root()`` when None); anything else is a folder, taken as given."""
+    if isinstance(condition_or_folder, str) and (condition_or_folder in CONDITIONS
+                                                 or condition_or_folder in CONDITIONS.values()):
+        base = default_root() if root is None else Path(root)
+        return base / CONDITIONS.get(condition_or_folder, condition_or_folder)
+    return Path(condition_or_folder)
+
+
+def capture_files(condition_or_folder: str | os.PathLike, root: str | os.PathLike | None = None
+                  ) -> list[Path]:
+    """The ``*.jpg`` files of a condition or folder (``capture_folder``), sorted by name (hidden
+    files left out); a missing or empty folder is a `SensorInputError` naming it."""
+    folder = capture_folder(condition_or_folder, root)
+    files = sorted(p for p in folder.glob("*.jpg") if not p.name.startswith(".")) if folder.is_dir() else []
+    if not files:
+        missing = "" if folder.is_dir() else ": no such folder"
+        raise SensorInputError(f"no reference JPEGs in {folder}{missing}", FIX)
+    return files
+
+
+def load_captures(condition_or_folder: str | os.PathLike, root: str | os.PathLike | None = None,
+                  limit: int | None = None) -> list[np.ndarray]:
+    """The captures of a condition or folder (``capture_files``) as (H, W, 3) uint8 RGB arrays, in
+    file-name order; with ``limit``, the first ``limit`` of them."""
+    files = capture_files(condition_or_folder, root)
+    return [read_capture(f) for f in (files if limit is None else files[:limit])]
+
+
+def read_capture(path: str | os.PathLike) -> np.ndarray:
+    """One capture file as an (H, W, 3) uint8 RGB array."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
