@@ -3,8 +3,10 @@
   ABLATION of the benchmark scene (docs/sensor-model.md, "What still disagrees"): the benchmark
   scene, scenes/tabletop_backlit.xml, inside a closed room whose ceiling and walls return the
   lamp's light. Not a benchmark scene; it tests whether the room is the light the simulated
-  objects lack. Everything else is the benchmark scene's, unchanged, as of the ablation (session
-  6, before the glare refit): its lamp_radiance is the value the benchmark scene had then.
+  objects lack. Everything else is the benchmark scene's as of the ablation, just before the glare
+  refit of commit 26579c7: its lamp_radiance is the value the benchmark scene had then, and its
+  diffuser (25 cm) and grey room light are that scene's, not today's (19 cm, the lamp-coloured
+  ceiling).
 
   glowsim benchmark scene: a cluttered table in a dark room, backlit by a strong fluorescent lamp
   lying on the table among the objects and shining up at the wrist camera (after Lind et al.,
