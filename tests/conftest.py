@@ -36,3 +36,15 @@ def repo_script():
         return module
 
     return load
+
+
+@pytest.fixture
+def calibration_script(repo_script):
+    """Import a script of benchmarks/calibration/ by name (``calibration_script("psf_scan")``),
+    with that folder on ``sys.path`` for the test: the scripts import ``calibrate`` as a sibling."""
+    folder = str(REPO / "benchmarks" / "calibration")
+    sys.path.insert(0, folder)
+    try:
+        yield lambda name: repo_script(f"benchmarks/calibration/{name}.py")
+    finally:
+        sys.path.remove(folder)

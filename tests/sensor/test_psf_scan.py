@@ -13,12 +13,8 @@ SCRIPT = REPO / "benchmarks" / "calibration" / "psf_scan.py"
 
 
 @pytest.fixture
-def scan(repo_script):
-    sys.path.insert(0, str(SCRIPT.parent))          # the script imports calibrate as a sibling
-    try:
-        yield repo_script("benchmarks/calibration/psf_scan.py")
-    finally:
-        sys.path.remove(str(SCRIPT.parent))
+def scan(calibration_script):
+    return calibration_script("psf_scan")
 
 
 def test_shape_grammar(scan):
