@@ -1,6 +1,7 @@
 """What saturates: the blown-out region of the shipped camera's frames split by what is seen there.
 
-    python benchmarks/calibration/blown_sources.py [--views 20] [--housing 0.05] [--json FILE]
+    python benchmarks/calibration/blown_sources.py [--views 20] [--housing 0.05] [--diffuser-cm 8]
+        [--work DIR] [--json FILE]
 
 For the first `--views` views of the `paper` protocol (the bench's renders, rendered if missing)
 through the shipped `d435` camera at the default options, with its veiling glare and without it
@@ -17,9 +18,10 @@ width (`blown_axes`) with and without the rest, beside the real captures' blown-
 axes. The real housing, past the emitter's ends, is seen unsaturated in the captures.
 
 `--housing R` renders the same views again with the housing's diffuse reflectance R (the scene's
-is 0.8; an ablation scene written beside the benchmark scene, removed afterwards) and sets its
-default and auto statistics beside the shipped scene's: what the housing's light adds to the
-blown-out area and to the veil. An ablation, not a fit: nothing here changes the scene or the camera.
+is 0.8), `--diffuser-cm W` with the diffuser stretched across the lamp to W cm (the scene's is
+5.5; the real blown-out oval spans the housing's width), either or both (an ablation scene written
+beside the benchmark scene, removed afterwards; `--work DIR` keeps its renders), and sets the
+variant's split and its default and auto statistics beside the shipped scene's. An ablation, not a fit: nothing here changes the scene or the camera.
 """
 from __future__ import annotations
 
@@ -79,20 +81,62 @@ def source_rows(hdrs, instances, frames, lamp_g: float) -> dict[str, float]:
     return out
 
 
-def housing_variant(scene: Path, reflectance: float) -> Path:
-    """The benchmark scene with the housing's diffuse reflectance replaced, written beside it (its
-    relative mesh paths then resolve) under a temporary name the caller removes."""
+def print_sources(glare: dict, no_glare: dict) -> None:
+    print("| camera | blown out | emitter | objects | housing and table | length, all / emitter | "
+          "width, all / emitter |\n|---|---|---|---|---|---|---|")
+    for r, label in ((glare, "shipped"), (no_glare, "glare off")):
+        print(f"| {label} | {r['blown']:.4f} | {r['emitter']:.4f} | {r['objects']:.4f} | {r['rest']:.4f} "
+              f"| {r['length_all']:.0f} / {r['length_emitter']:.0f} | {r['width_all']:.0f} / "
+              f"{r['width_emitter']:.0f} |")
+
+
+def scene_variant(scene: Path, mesh_dir: Path, housing: float | None = None,
+                  diffuser_cm: float | None = None) -> Path:
+    """The benchmark scene with the housing's diffuse reflectance replaced (`housing`) and/or the
+    diffuser widened or narrowed to `diffuser_cm` across (its mesh stretched across the lamp's
+    axis, written to `mesh_dir`), written beside the scene (its relative mesh paths then resolve)
+    under a temporary name the caller removes."""
     text = scene.read_text()
-    pat = re.compile(r'(<shape type="ply" id="lamp_housing">.*?<rgb name="diffuse_reflectance" value=")'
-                     + re.escape(HOUSING_RGB) + '"', re.S)
-    new, n = pat.subn(lambda m: m.group(1) + f'{reflectance:g}, {reflectance:g}, {reflectance:g}"', text)
-    if n != 1:
-        sys.exit(f"blown_sources: {scene} has no housing of reflectance {HOUSING_RGB}; "
-                 "update HOUSING_RGB to the scene's value")
-    fd, name = tempfile.mkstemp(prefix=".ablation_housing_", suffix=".xml", dir=scene.parent)
+    if housing is not None:
+        pat = re.compile(r'(<shape type="ply" id="lamp_housing">.*?<rgb name="diffuse_reflectance" value=")'
+                         + re.escape(HOUSING_RGB) + '"', re.S)
+        text, n = pat.subn(lambda m: m.group(1) + f'{housing:g}, {housing:g}, {housing:g}"', text)
+        if n != 1:
+            sys.exit(f"blown_sources: {scene} has no housing of reflectance {HOUSING_RGB}; "
+                     "update HOUSING_RGB to the scene's value")
+    if diffuser_cm is not None:
+        ref = 'value="meshes/lamp_diffuser.ply"'
+        if text.count(ref) != 1:
+            sys.exit(f"blown_sources: {scene} does not use meshes/lamp_diffuser.ply once")
+        mesh = stretched_diffuser(diffuser_cm / 100.0)
+        path = Path(mesh_dir).resolve() / f"lamp_diffuser_{diffuser_cm:g}cm.ply"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        from glowsim.scene.meshes_core import ply_bytes
+
+        path.write_bytes(ply_bytes(mesh))
+        text = text.replace(ref, f'value="{path}"')
+    fd, name = tempfile.mkstemp(prefix=".ablation_", suffix=".xml", dir=scene.parent)
     with open(fd, "w") as fh:
-        fh.write(new)
+        fh.write(text)
     return Path(name)
+
+
+def stretched_diffuser(width_m: float):
+    """The shipped diffuser mesh scaled across the lamp's axis (y) to `width_m` (at most the
+    housing's width), its normals transformed with it."""
+    from glowsim.scene.meshes_core import Mesh
+    from glowsim.scene.meshes_scenery import LAMP_DIFFUSER, LAMP_HOUSING, lamp_diffuser
+
+    if not 0.0 < width_m <= LAMP_HOUSING[1]:
+        sys.exit(f"blown_sources: --diffuser-cm {100 * width_m:g} must be within the housing's "
+                 f"width (0–{100 * LAMP_HOUSING[1]:g} cm)")
+    m = lamp_diffuser()
+    f = np.array([1.0, width_m / LAMP_DIFFUSER[1], 1.0])
+    n = None
+    if m.normals is not None:
+        n = m.normals / f
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return Mesh(m.vertices * f, m.faces.copy(), n, None if m.uv is None else m.uv.copy())
 
 
 def main() -> None:
@@ -100,6 +144,8 @@ def main() -> None:
     ap.add_argument("--views", type=int, default=20, help="the first N views of `paper`")
     ap.add_argument("--housing", type=float, default=None,
                     help="also render the views with this housing reflectance (0–1) and compare")
+    ap.add_argument("--diffuser-cm", type=float, default=None,
+                    help="also render the views with the diffuser this wide (cm; shipped 5.5)")
     ap.add_argument("--work", type=Path, default=None,
                     help="keep the --housing renders in this folder (default: a temporary one)")
     ap.add_argument("--json", type=Path, default=None, help="write the figures here")
@@ -108,6 +154,8 @@ def main() -> None:
         sys.exit("blown_sources: --views must be at least 1")
     if args.housing is not None and not 0.0 <= args.housing <= 1.0:
         sys.exit(f"blown_sources: --housing {args.housing} is not a reflectance; give 0–1")
+    if args.diffuser_cm is not None:
+        stretched_diffuser(args.diffuser_cm / 100.0)     # a width outside the housing: one line now
 
     import calibrate as cal
     from PIL import Image
@@ -135,42 +183,46 @@ def main() -> None:
         out[name] = source_rows(hdrs, inst, frames, lamp_g)
     print(f"real: blown out {ref['frac_clipped']:.4f}, length {ref['lamp_length']:.0f} px, "
           f"width {ref['lamp_width']:.0f} px")
-    print("| camera | blown out | emitter | objects | housing and table | length, all / emitter | "
-          "width, all / emitter |\n|---|---|---|---|---|---|---|")
-    for name, label in (("glare", "shipped"), ("no_glare", "glare off")):
-        r = out[name]
-        print(f"| {label} | {r['blown']:.4f} | {r['emitter']:.4f} | {r['objects']:.4f} | {r['rest']:.4f} "
-              f"| {r['length_all']:.0f} / {r['length_emitter']:.0f} | {r['width_all']:.0f} / "
-              f"{r['width_emitter']:.0f} |")
+    print_sources(out["glare"], out["no_glare"])
 
-    if args.housing is not None:
+    if args.housing is not None or args.diffuser_cm is not None:
         from glowsim.bench.protocol import load_protocol
         from glowsim.bench.renders import protocol_poses
         from glowsim.scene.render import render_scene
 
         proto = load_protocol("paper")
-        variant = housing_variant(cal.SCENE, args.housing)
-        try:
-            with tempfile.TemporaryDirectory() as tmp:
-                work = args.work or Path(tmp)
+        label = ", ".join(t for t in (
+            None if args.housing is None else f"housing {args.housing:g}",
+            None if args.diffuser_cm is None else f"diffuser {args.diffuser_cm:g} cm") if t)
+        with tempfile.TemporaryDirectory() as tmp:
+            work = Path(args.work or tmp) / label.replace(" ", "_").replace(",", "")
+            variant = scene_variant(cal.SCENE, work, args.housing, args.diffuser_cm)
+            try:
                 poses = protocol_poses(proto)[:args.views]
-                rdir = render_scene(variant, Path(work) / f"housing_{args.housing:g}", views=poses,
+                rdir = render_scene(variant, work / "renders", views=poses,
                                     seed=proto.seed("render"), spp=proto.render.spp,
                                     resolution=tuple(proto.render.resolution),
                                     max_depth=proto.render.max_depth, denoise=proto.render.denoise)
                 hv, hm = cal.load_hdrs(Path(rdir), args.views)
-        finally:
-            variant.unlink(missing_ok=True)
+                inst_v = [np.asarray(Image.open(q))
+                          for q in sorted(Path(rdir).glob("view_*/instances.png"))[:args.views]]
+            finally:
+                variant.unlink(missing_ok=True)
         vv = cal.split_views(hv, None, 1.0, cal.focal_lengths(hm, hv), d.optics.glare_exponent,
                              d.optics.glare_core_px)
+        for name, eta in (("glare", d.optics.glare_fraction), ("no_glare", 0.0)):
+            out[f"variant_{name}"] = source_rows(hv, inst_v, cal.simulate(vv, dict(c, glare_fraction=eta)),
+                                                 lamp_g)
+        print(f"\n{label}:")
+        print_sources(out["variant_glare"], out["variant_no_glare"])
         ref_a = cal.measure(load_captures("auto"))
         table = {}
-        for label, vs in (("shipped", views), (f"housing {args.housing:g}", vv)):
-            table[label] = {}
+        for name, vs in (("shipped", views), (label, vv)):
+            table[name] = {}
             for cond in ("default", "auto"):
                 s = cal.stats_of(vs, c, auto=cond == "auto")
-                table[label][cond] = {k: float(s[k]) for k, _ in STATS}
-        out["housing"] = {"reflectance": args.housing, "rows": table}
+                table[name][cond] = {k: float(s[k]) for k, _ in STATS}
+        out["variant"] = {"housing": args.housing, "diffuser_cm": args.diffuser_cm, "rows": table}
         print("\n| scene | condition | " + " | ".join(n for _, n in STATS) + " |\n|"
               + "---|" * (2 + len(STATS)))
         for cond, rr in (("default", ref), ("auto", ref_a)):

@@ -2,7 +2,7 @@
 
     python benchmarks/calibration/psf_scan.py [--views 40] [--json out/psf_scan.json]
     python benchmarks/calibration/psf_scan.py --shape 3,10,0.477 --shape 4,10,0.3 \
-        --shape 3,10,0.2,0.15,100,8
+        --shape 3,10,0.2,0.15,100,8 [--renders DIR]
 
 Each `--shape` is `β,r0,η[,η_h,r_h,β_h]`: the near tail T(r; r0, β) with share η and, optionally,
 the wide halo T(r; r_h, β_h) with share η_h (glowsim.sensor.optics.psf_kernel; lengths in pixels
@@ -61,6 +61,9 @@ def main() -> None:
     ap.add_argument("--views", type=int, default=40, help="the first N views of `paper`")
     ap.add_argument("--shape", action="append", default=None,
                     help="beta,r0,eta[,eta_h,r_h,beta_h] (repeatable; default: a set of six)")
+    ap.add_argument("--renders", type=Path, default=None,
+                    help="scan these renders instead of the `paper` protocol's (e.g. a scene "
+                         "variant's, blown_sources.py --work)")
     ap.add_argument("--json", type=Path, default=None, help="write the rows here")
     ap.add_argument("--at-shipped-k", action="store_true",
                     help="keep the shipped radiometric constant instead of solving K for the real "
@@ -69,6 +72,8 @@ def main() -> None:
     shapes = [(text, parse_shape(text)) for text in (args.shape or DEFAULT_SHAPES)]
     if args.views < 1:
         sys.exit("psf_scan: --views must be at least 1")
+    if args.renders is not None and not args.renders.is_dir():
+        sys.exit(f"psf_scan: --renders {args.renders} is not a folder; give a render folder (view_*/hdr.exr)")
 
     import calibrate as cal
     from glowsim.io import write_json_atomic
@@ -78,7 +83,7 @@ def main() -> None:
     t0 = time.perf_counter()
     ref = cal.measure(load_captures("default"))
     ref_auto = cal.measure(load_captures("auto"))
-    hdrs, metas = cal.load_hdrs(cal.protocol_renders("paper"), args.views)
+    hdrs, metas = cal.load_hdrs(args.renders or cal.protocol_renders("paper"), args.views)
     focal = cal.focal_lengths(metas, hdrs)
     d = preset("d435")
     base = {"radiometric_constant": d.pixel.radiometric_constant,
@@ -98,7 +103,8 @@ def main() -> None:
         print(row_text(rows[-1], ref, ref_auto), flush=True)
     print()
     print(markdown(rows, ref, ref_auto))
-    out = {"views": len(hdrs), "scene_hash": metas[0].get("scene_hash"), "reference": pick(ref),
+    out = {"views": len(hdrs), "scene_hash": metas[0].get("scene_hash"),
+           "renders": None if args.renders is None else str(args.renders), "reference": pick(ref),
            "reference_auto": pick(ref_auto), "rows": rows,
            "seconds": round(time.perf_counter() - t0, 1), "command": "python " + " ".join(sys.argv)}
     if args.json:

@@ -46,7 +46,7 @@ def test_axes_of_a_bar(bs):
 
 def test_housing_variant_replaces_only_the_housing(bs, tmp_path):
     src = REPO / "scenes" / "tabletop_backlit.xml"
-    path = bs.housing_variant(src, 0.05)
+    path = bs.scene_variant(src, tmp_path, housing=0.05)
     try:
         assert path.parent == src.parent and path.name.startswith(".")
         new, old = path.read_text(), src.read_text()
@@ -59,5 +59,27 @@ def test_housing_variant_replaces_only_the_housing(bs, tmp_path):
     other = tmp_path / "scene.xml"
     other.write_text("<scene/>")
     with pytest.raises(SystemExit) as e:
-        bs.housing_variant(other, 0.1)
+        bs.scene_variant(other, tmp_path, housing=0.1)
     assert "HOUSING_RGB" in str(e.value)
+
+
+def test_diffuser_variant_points_at_a_wider_mesh(bs, tmp_path):
+    from glowsim.scene.meshes_scenery import LAMP_DIFFUSER, lamp_diffuser
+    from glowsim.scene.load import read_spec
+
+    src = REPO / "scenes" / "tabletop_backlit.xml"
+    path = bs.scene_variant(src, tmp_path / "m", diffuser_cm=8.0)
+    try:
+        mesh = tmp_path / "m" / "lamp_diffuser_8cm.ply"
+        assert f'value="{mesh.resolve()}"' in path.read_text() and mesh.exists()
+        assert read_spec(path).content_hash != read_spec(src).content_hash
+    finally:
+        path.unlink()
+    m, ref = bs.stretched_diffuser(0.08), lamp_diffuser()
+    ext, ext0 = np.ptp(m.vertices, 0), np.ptp(ref.vertices, 0)
+    assert ext[1] == pytest.approx(0.08, abs=1e-3) and ext[0] == pytest.approx(ext0[0])
+    assert ext[2] == pytest.approx(LAMP_DIFFUSER[2], abs=2e-3)
+    if m.normals is not None:
+        assert np.allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+    with pytest.raises(SystemExit):
+        bs.stretched_diffuser(0.2)                 # wider than the housing

@@ -36,6 +36,13 @@ def test_a_bad_shape_is_one_line_without_traceback():
     assert "beta,r0,eta" in r.stderr
 
 
+def test_a_missing_render_folder_is_one_line(tmp_path):
+    r = subprocess.run([sys.executable, str(SCRIPT), "--renders", str(tmp_path / "nope")],
+                       capture_output=True, text=True, cwd=REPO)
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert r.stderr.strip().count("\n") == 0 and "--renders" in r.stderr
+
+
 def test_the_solve_meets_the_target_brightness(scan, repo_script):
     """K bisected until the default frames' median mean Y is the target: on two small synthetic
     views, for a target above and one below the start's brightness."""
