@@ -147,7 +147,7 @@ def main() -> None:
     ap.add_argument("--diffuser-cm", type=float, default=None,
                     help="also render the views with the diffuser this wide (cm; shipped 5.5)")
     ap.add_argument("--work", type=Path, default=None,
-                    help="keep the --housing renders in this folder (default: a temporary one)")
+                    help="keep the variant's renders under this folder (default: a temporary one)")
     ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args()
     if args.views < 1:
