@@ -171,9 +171,7 @@ def main() -> None:
     focal = cal.focal_lengths(metas, hdrs)
     lamp_g = float(cal.scene_lamp_radiance(cal.SCENE).split(",")[1])
     d = preset("d435")
-    c = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
-         "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint),
-         "vignetting_exponent": d.optics.vignetting_exponent, "glare_fraction": d.optics.glare_fraction}
+    c = dict(cal.preset_constants(), glare_fraction=d.optics.glare_fraction)
     views = cal.split_views(hdrs, None, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
     ref = cal.measure(load_captures("default"))
     out = {"views": len(hdrs), "scene_hash": metas[0].get("scene_hash"),

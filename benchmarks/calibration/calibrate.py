@@ -113,6 +113,17 @@ class View:
     halo_b: torch.Tensor | None = None      # the fit has no halo)
 
 
+def preset_constants(lamp_radiance: float = 1.0) -> dict:
+    """The shipped `d435` preset's constants in the form `simulate` takes (K, γ_ref, the glare's
+    tint, the vignetting exponent), with the lamp part at `lamp_radiance`; the glare's share and
+    shape are the caller's to add (the preset's, or the ones it scans)."""
+    d = preset("d435")
+    return {"radiometric_constant": d.pixel.radiometric_constant,
+            "gamma_reference": d.isp.gamma_reference, "lamp_radiance": lamp_radiance,
+            "glare_tint": tuple(d.optics.glare_tint),
+            "vignetting_exponent": d.optics.vignetting_exponent}
+
+
 def split_views(hdrs: list[np.ndarray], ambients: list[np.ndarray] | None, lamp0: float,
                 focal: list[float | None], beta: float, core_px: float | None = None,
                 halo: tuple[float, float] | None = None) -> list[View]:

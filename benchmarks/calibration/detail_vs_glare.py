@@ -58,9 +58,8 @@ def main() -> None:
     focal = C.focal_lengths(metas, hdrs)
     d = C.preset("d435")
     views = C.split_views(hdrs, ambients, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
-    base = {"radiometric_constant": d.pixel.radiometric_constant, "gamma_reference": d.isp.gamma_reference,
-            "lamp_radiance": 1.0, "glare_tint": tuple(d.optics.glare_tint),
-            "vignetting_exponent": 0.0 if args.no_vignetting else d.optics.vignetting_exponent}
+    base = dict(C.preset_constants(),
+                vignetting_exponent=0.0 if args.no_vignetting else d.optics.vignetting_exponent)
     the_preset = dict(base, glare_fraction=d.optics.glare_fraction)
     if args.jpeg:
         jpeg_detail(views, the_preset, args.jpeg)

@@ -86,10 +86,7 @@ def main() -> None:
     hdrs, metas = cal.load_hdrs(args.renders or cal.protocol_renders("paper"), args.views)
     focal = cal.focal_lengths(metas, hdrs)
     d = preset("d435")
-    base = {"radiometric_constant": d.pixel.radiometric_constant,
-            "gamma_reference": d.isp.gamma_reference, "lamp_radiance": 1.0,
-            "glare_tint": tuple(d.optics.glare_tint),
-            "vignetting_exponent": d.optics.vignetting_exponent}
+    base = cal.preset_constants()
     shipped = {"glare_exponent": d.optics.glare_exponent, "glare_core_px": d.optics.glare_core_px,
                "glare_fraction": d.optics.glare_fraction, "halo_fraction": d.optics.halo_fraction,
                "halo_px": d.optics.halo_px, "halo_exponent": d.optics.halo_exponent}

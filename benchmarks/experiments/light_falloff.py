@@ -21,12 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
+from glowsim.sensor.reference import CONDITIONS as REFERENCE_FOLDERS
+
 RINGS_PX = ((0, 64), (64, 128), (128, 192), (192, 256), (256, 384), (384, 2000))
 # luma bands (0-255 codes, the last open band the blown-out pixels, any channel >= 250): how the
 # frame's pixels divide between dark, the veil's level, the lit mid-tones and the lamp
 BANDS = ((0, 25), (25, 50), (50, 100), (100, 150), (150, 250))
-CONDITIONS = {"default": ("default_options", {}),
-              "auto": ("auto_exposure", {"auto_exposure": 1, "auto_white_balance": 1})}
+# each capture condition's folder (glowsim.sensor.reference) and the options that simulate it
+CONDITIONS = {c: (REFERENCE_FOLDERS[c], options) for c, options in
+              (("default", {}), ("auto", {"auto_exposure": 1, "auto_white_balance": 1}))}
 
 
 def ring_profile(img: np.ndarray, rings=RINGS_PX) -> dict[str, list[float]] | None:
