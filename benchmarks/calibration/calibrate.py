@@ -637,6 +637,9 @@ def main() -> None:
                     help="with --start-from: start from its K, η and ambient factor too")
     ap.add_argument("--no-fit", action="store_true",
                     help="fit nothing: measure the preset and the scene as they are (table, figure)")
+    ap.add_argument("--apply", type=Path, default=None, metavar="RESULT",
+                    help="fit nothing: measure the constants of an earlier result.json (its glare's "
+                         "shape too) and, with --write-preset [--write-scene], write them")
     ap.add_argument("--beta", type=float, nargs="+", default=None,
                     help=f"glare tail exponents to try (default: {BETAS})")
     ap.add_argument("--core-px", type=float, nargs="+", default=None,
@@ -645,6 +648,15 @@ def main() -> None:
     if args.colour_only and (not (args.start_from and args.start_all) or args.no_fit or args.no_tint):
         sys.exit("calibrate: --colour-only needs --start-from FILE --start-all (the constants it "
                  "keeps), and neither --no-fit nor --no-tint")
+    if args.apply is not None and (args.no_fit or args.colour_only):
+        sys.exit("calibrate: --apply measures an earlier result's constants; drop --no-fit and --colour-only")
+    applied = None
+    if args.apply is not None:
+        try:
+            applied = json.loads(args.apply.read_text())["fitted"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            sys.exit(f"calibrate: --apply {args.apply}: not a calibrate.py result.json with its "
+                     f"\"fitted\" constants ({e.__class__.__name__})")
     if args.halo is not None and min(args.halo) <= 0:
         sys.exit(f"calibrate: --halo {args.halo[0]:g} {args.halo[1]:g}: the halo's radius and "
                  "exponent must both be positive (e.g. --halo 150 3)")
@@ -731,7 +743,21 @@ def main() -> None:
                             shape["glare_core_px"], halo)
         values = dict(start, **shape)
         best = (values, None, float("nan"), views)
-    grid = [] if (args.no_fit or args.colour_only) else [(b, r) for b in (args.beta or BETAS)
+    if applied is not None:         # an earlier fit's constants, measured (and written) as they are
+        values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in applied.items()}
+        halo = (values["halo_px"], values["halo_exponent"]) if values.get("halo_fraction") else None
+        views = split_views(hdrs, ambients, lamp0, focal, values["glare_exponent"],
+                            values["glare_core_px"], halo)
+        if abs(values.get("ambient_scale", 1.0) - 1.0) > 1e-9 and ambients is None:
+            sys.exit(f"calibrate: --apply {args.apply}: its room light is scaled "
+                     f"(ambient_scale {values['ambient_scale']:.4g}); give the views' lamp-off "
+                     "render with --ambient-render")
+        loss = loss_of(stats_of(views, values), ref, args.fit_detail, args.fit_vignetting, args.fit_structure)
+        if args.fit_auto:           # the loss as the fit states it
+            loss += args.fit_auto * loss_of(stats_of(views, values, auto=True), ref_auto,
+                                            args.fit_detail, args.fit_vignetting, args.fit_structure)
+        best = (values, None, loss, views)
+    grid = [] if (args.no_fit or args.colour_only or applied is not None) else [(b, r) for b in (args.beta or BETAS)
                                                           for r in (args.core_px or CORES)]
     for beta, core in grid:
         print(f"glare exponent {beta}, core {core} px:")
@@ -754,7 +780,7 @@ def main() -> None:
         if args.fit_auto:           # the loss as the main fit states it
             loss += args.fit_auto * loss_of(stats_of(views, values, auto=True), ref_auto,
                                             args.fit_detail, args.fit_vignetting, args.fit_structure)
-    elif not (args.no_tint or args.no_fit):
+    elif not (args.no_tint or args.no_fit or applied is not None):
         print(f"lamp colour (glare exponent {values['glare_exponent']}):")
         values = fit_colour(views, ref, values, args.max_evals // 2)
         print("refit with the lamp colour:")

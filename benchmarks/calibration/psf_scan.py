@@ -2,11 +2,15 @@
 
     python benchmarks/calibration/psf_scan.py [--views 40] [--json out/psf_scan.json]
     python benchmarks/calibration/psf_scan.py --shape 3,10,0.477 --shape 4,10,0.3 \
-        --shape 3,10,0.2,0.15,100,8 [--renders DIR]
+        --shape 3,10,0.2,0.15,100,8 --shape 3,10,0.05,0.2,150,5@3 [--renders DIR] [--ambient-renders DIR]
 
-Each `--shape` is `β,r0,η[,η_h,r_h,β_h]`: the near tail T(r; r0, β) with share η and, optionally,
-the wide halo T(r; r_h, β_h) with share η_h (glowsim.sensor.optics.psf_kernel; lengths in pixels
-at 640 wide). For each shape the radiometric constant K is solved (bisection on log K) so that the
+Each `--shape` is `β,r0,η[,η_h,r_h,β_h][@S]`: the near tail T(r; r0, β) with share η and,
+optionally, the wide halo T(r; r_h, β_h) with share η_h (glowsim.sensor.optics.psf_kernel; lengths
+in pixels at 640 wide); `@S` also scales the room's light (the scene's `ambient`) by S against the
+lamp's, from the same views rendered with the lamp off (`--ambient-renders DIR`; rendered into
+`--work` when not given). Each row also gives the veil's share of the far field: of the light on
+the pixels more than 80 px from the blown-out region (default options), the part the glare put
+there (the sensor-plane irradiance minus its core-only image; median over pixels, then frames). For each shape the radiometric constant K is solved (bisection on log K) so that the
 default-option frames' median mean Y equals the real captures' (79.6), everything else the shipped
 `d435` preset's; then the default and the auto condition (auto-exposure and auto white balance
 converged, as the calibration runs them) are measured on the first `--views` views of the `paper`
@@ -40,11 +44,16 @@ EXTRA = (("lamp_length", "length px"), ("lamp_width", "width px"))   # recorded,
 
 
 def parse_shape(text: str) -> dict[str, float]:
-    """`β,r0,η[,η_h,r_h,β_h]` → constants; a malformed one is a one-line error."""
+    """`β,r0,η[,η_h,r_h,β_h][@S]` → constants (`ambient_scale` S only where `@S` is written); a
+    malformed one is a one-line error."""
+    body, at, room = text.partition("@")
     try:
-        v = [float(t) for t in text.split(",")]
+        v = [float(t) for t in body.split(",")]
+        scale = float(room) if at else None
     except ValueError:
-        sys.exit(f"psf_scan: --shape {text!r} is not numbers; write beta,r0,eta[,eta_h,r_h,beta_h]")
+        sys.exit(f"psf_scan: --shape {text!r} is not numbers; write beta,r0,eta[,eta_h,r_h,beta_h][@room]")
+    if scale is not None and not (math.isfinite(scale) and scale > 0):
+        sys.exit(f"psf_scan: --shape {text!r}: the room's scale after @ must be a positive number")
     if len(v) not in (3, 6) or any(x < 0 for x in v) or (v[0] <= 0 or v[1] <= 0):
         sys.exit(f"psf_scan: --shape {text!r}: write beta,r0,eta or beta,r0,eta,eta_h,r_h,beta_h "
                  "(positive exponents and radii, shares ≥ 0)")
@@ -53,7 +62,52 @@ def parse_shape(text: str) -> dict[str, float]:
         c.update(halo_fraction=v[3], halo_px=v[4], halo_exponent=v[5])
     if c["glare_fraction"] + c["halo_fraction"] > 1.0:
         sys.exit(f"psf_scan: --shape {text!r}: eta + eta_h must be at most 1")
+    if scale is not None:
+        c["ambient_scale"] = scale
     return c
+
+
+def far_veil_share(views, c: dict, frames, far_px: float = 80.0) -> float:
+    """The glare's share of the far field's light: per frame, over the pixels more than `far_px`
+    from its blown-out region, the median of (irradiance − its core-only image) / irradiance in the
+    green raw channel (before vignetting, which scales both alike); the median over frames. NaN
+    when no frame has such pixels."""
+    import numpy as np
+    from scipy import ndimage
+
+    from glowsim.sensor.stats import blown_out
+
+    eta, eta_h = c["glare_fraction"], c.get("halo_fraction", 0.0)
+    lamp, amb = c.get("lamp_radiance", 1.0), c.get("ambient_scale", 1.0)
+    shares = []
+    for v, f in zip(views, frames):
+        core = amb * v.core_a[1] + lamp * v.core_b[1]
+        irr = (1 - eta) * core + eta * (amb * v.tail_a[1] + lamp * v.tail_b[1])
+        if v.halo_a is not None and eta_h > 0:
+            irr = irr + eta_h * (amb * (v.halo_a[1] - v.core_a[1]) + lamp * (v.halo_b[1] - v.core_b[1]))
+        far = ndimage.distance_transform_edt(~blown_out(f)) > far_px
+        irr, core = irr.numpy(), core.numpy()
+        ok = far & (irr > 0)
+        if ok.any():
+            shares.append(float(np.median((irr[ok] - core[ok]) / irr[ok])))
+    return float(np.median(shares)) if shares else float("nan")
+
+
+def ambient_renders(views: int, work: Path) -> Path:
+    """The first `views` views of `paper` rendered as the protocol renders them, with the lamp
+    off (the room's light alone), into `work` (the render cache reuses them)."""
+    from glowsim.bench.protocol import load_protocol
+    from glowsim.bench.renders import protocol_poses
+    from glowsim.scene.render import render_scene
+
+    import calibrate as cal
+
+    proto = load_protocol("paper")
+    return Path(render_scene(cal.SCENE, work, views=protocol_poses(proto)[:views],
+                             seed=proto.seed("render"), spp=proto.render.spp,
+                             resolution=tuple(proto.render.resolution),
+                             max_depth=proto.render.max_depth, denoise=proto.render.denoise,
+                             params={"lamp_radiance": 0}))
 
 
 def main() -> None:
@@ -64,6 +118,11 @@ def main() -> None:
     ap.add_argument("--renders", type=Path, default=None,
                     help="scan these renders instead of the `paper` protocol's (e.g. a scene "
                          "variant's, blown_sources.py --work)")
+    ap.add_argument("--ambient-renders", type=Path, default=None,
+                    help="the same views rendered with the lamp off (lamp_radiance 0), for shapes "
+                         "with @S; rendered into --work when not given")
+    ap.add_argument("--work", type=Path, default=Path("out") / "psf_scan",
+                    help="where the lamp-off renders go when they are needed and not given")
     ap.add_argument("--json", type=Path, default=None, help="write the rows here")
     ap.add_argument("--at-shipped-k", action="store_true",
                     help="keep the shipped radiometric constant instead of solving K for the real "
@@ -74,6 +133,13 @@ def main() -> None:
         sys.exit("psf_scan: --views must be at least 1")
     if args.renders is not None and not args.renders.is_dir():
         sys.exit(f"psf_scan: --renders {args.renders} is not a folder; give a render folder (view_*/hdr.exr)")
+    if args.ambient_renders is not None and not args.ambient_renders.is_dir():
+        sys.exit(f"psf_scan: --ambient-renders {args.ambient_renders} is not a folder; give the "
+                 "views' lamp-off render folder (view_*/hdr.exr), or leave it out to render it")
+    rooms = any("ambient_scale" in s for _, s in shapes)
+    if rooms and args.renders is not None and args.ambient_renders is None:
+        sys.exit("psf_scan: a shape with @S on --renders needs --ambient-renders: the same views "
+                 "rendered with the lamp off")
 
     import calibrate as cal
     from glowsim.io import write_json_atomic
@@ -85,18 +151,25 @@ def main() -> None:
     ref_auto = cal.measure(load_captures("auto"))
     hdrs, metas = cal.load_hdrs(args.renders or cal.protocol_renders("paper"), args.views)
     focal = cal.focal_lengths(metas, hdrs)
+    ambients = None
+    if rooms:
+        ambients = cal.load_hdrs(args.ambient_renders or ambient_renders(len(hdrs), args.work / "ambient"),
+                                 len(hdrs))[0]
+        if len(ambients) != len(hdrs):
+            sys.exit(f"psf_scan: {len(ambients)} lamp-off views for {len(hdrs)} views; render the same views")
     d = preset("d435")
     base = cal.preset_constants()
     shipped = {"glare_exponent": d.optics.glare_exponent, "glare_core_px": d.optics.glare_core_px,
                "glare_fraction": d.optics.glare_fraction, "halo_fraction": d.optics.halo_fraction,
                "halo_px": d.optics.halo_px, "halo_exponent": d.optics.halo_exponent}
     rows = [{"shape": "shipped", **shipped, **measure_shape(cal, hdrs, focal, {**base, **shipped},
-                                                            solve=None)}]
+                                                            solve=None, ambients=ambients)}]
     print(row_text(rows[-1], ref, ref_auto), flush=True)
     for text, s in shapes:
         rows.append({"shape": text, **s,
                      **measure_shape(cal, hdrs, focal, {**base, **s},
-                                     solve=None if args.at_shipped_k else ref["mean_y"])})
+                                     solve=None if args.at_shipped_k else ref["mean_y"],
+                                     ambients=ambients)})
         print(row_text(rows[-1], ref, ref_auto), flush=True)
     print()
     print(markdown(rows, ref, ref_auto))
@@ -108,11 +181,13 @@ def main() -> None:
         write_json_atomic(args.json, out)
 
 
-def measure_shape(cal, hdrs, focal, c: dict, solve: float | None) -> dict:
-    """The default and auto statistics of one shape; with `solve`, K bisected (log) until the
-    default frames' median mean Y is within MEAN_Y_TOL of it."""
+def measure_shape(cal, hdrs, focal, c: dict, solve: float | None, ambients=None) -> dict:
+    """The default and auto statistics of one shape and its far field's veil share; with `solve`,
+    K bisected (log) until the default frames' median mean Y is within MEAN_Y_TOL of it. With
+    `ambients` (the views with the lamp off) the room's light is its own part, scaled by the
+    shape's `ambient_scale`."""
     halo = (c["halo_px"], c["halo_exponent"]) if c.get("halo_fraction", 0) > 0 else None
-    views = cal.split_views(hdrs, None, 1.0, focal, c["glare_exponent"], c["glare_core_px"], halo)
+    views = cal.split_views(hdrs, ambients, 1.0, focal, c["glare_exponent"], c["glare_core_px"], halo)
     if solve is not None:
         lo, hi = math.log(c["radiometric_constant"]) - 2.5, math.log(c["radiometric_constant"]) + 2.5
         for _ in range(14):
@@ -126,7 +201,7 @@ def measure_shape(cal, hdrs, focal, c: dict, solve: float | None) -> dict:
         s = cal.stats_of(views, c)
     sa = cal.stats_of(views, c, auto=True)
     return {"radiometric_constant": round(c["radiometric_constant"], 2), "default": pick(s),
-            "auto": pick(sa)}
+            "auto": pick(sa), "far_veil_share": round(far_veil_share(views, c, cal.simulate(views, c)), 4)}
 
 
 def pick(s: dict) -> dict:
@@ -145,18 +220,23 @@ def row_text(r: dict, ref: dict, ref_auto: dict) -> str:
     for cond, rr in (("default", ref), ("auto", ref_auto)):
         parts.append(cond + " " + " ".join(f"{name.strip('`')} {cell(r[cond][k], rr[k], k)}"
                                              for k, name in COLUMNS + EXTRA))
+    if "far_veil_share" in r:
+        parts.append(f"veil share of the far field {r['far_veil_share']:.2f}")
     return "  |  ".join(parts)
 
 
 def markdown(rows: list[dict], ref: dict, ref_auto: dict) -> str:
-    head = "| shape β, r0, η[, η_h, r_h, β_h] | K | condition | " + " | ".join(n for _, n in COLUMNS) + " |"
-    lines = [head, "|" + "---|" * (3 + len(COLUMNS))]
+    head = ("| shape β, r0, η[, η_h, r_h, β_h][@room] | K | condition | " + " | ".join(n for _, n in COLUMNS)
+            + " | veil share of the far field |")
+    lines = [head, "|" + "---|" * (4 + len(COLUMNS))]
     for cond, rr in (("default", ref), ("auto", ref_auto)):
-        lines.append(f"| real | | {cond} | " + " | ".join(f"{rr[k]:.3g}" for k, _ in COLUMNS) + " |")
+        lines.append(f"| real | | {cond} | " + " | ".join(f"{rr[k]:.3g}" for k, _ in COLUMNS) + " | |")
     for r in rows:
         for cond, rr in (("default", ref), ("auto", ref_auto)):
             lines.append(f"| {r['shape']} | {r['radiometric_constant']:.0f} | {cond} | "
-                         + " | ".join(cell(r[cond][k], rr[k], k) for k, _ in COLUMNS) + " |")
+                         + " | ".join(cell(r[cond][k], rr[k], k) for k, _ in COLUMNS) + " | "
+                         + (f"{r['far_veil_share']:.2f}" if cond == "default" and "far_veil_share" in r else "")
+                         + " |")
     return "\n".join(lines) + "\n\n(✓: within the calibration's bar)"
 
 

@@ -18,15 +18,15 @@ from glowsim.sensor.pixel import PixelConfig
 
 # ---- calibrated constants (benchmarks/calibration/calibrate.py --write-preset rewrites this block)
 D435_RADIOMETRIC_CONSTANT = 1816.29
-D435_GLARE_FRACTION = 0.477292
+D435_GLARE_FRACTION = 0.124185
 D435_GLARE_EXPONENT = 3
 D435_GLARE_CORE_PX = 10
 D435_GAMMA_REFERENCE = 3
 D435_GLARE_TINT = (1, 1, 1)
-D435_VIGNETTING_EXPONENT = 1.50333
-D435_HALO_FRACTION = 0
+D435_VIGNETTING_EXPONENT = 1.23815
+D435_HALO_FRACTION = 0.219731
 D435_HALO_PX = 150
-D435_HALO_EXPONENT = 3
+D435_HALO_EXPONENT = 6
 # ---- end of calibrated constants
 
 # The auto-exposure's exposure limit (100 µs units). The D435's RGB sensor ships with auto-exposure

@@ -32,8 +32,8 @@
   No sensor and no integrator: glowsim builds each view's sensor and path tracer.
 -->
 <scene version="3.0.0">
-    <default name="ambient" value="8.697, 1.816, 1.981"/>
-    <default name="lamp_radiance" value="1806, 377.1, 411.4"/>
+    <default name="ambient" value="12.41, 2.591, 2.827"/>
+    <default name="lamp_radiance" value="920.5, 192.2, 209.7"/>
 
     <!-- the room's light (`ambient`): the lab is dark but for the lamp, so what lights the table
          away from the lamp is the lamp's light returned by the room, the ceiling above all. A

@@ -324,12 +324,13 @@ def test_benchmark_lamp_is_an_emitter(bench):
     d = bench.spec.defaults
     assert {"lamp_radiance", "ambient"} <= set(d)
     # the room's light is the ceiling patch over the table (the lamp's light returned by the
-    # room), facing down; the lamp outshines it by a wide margin in radiance (the severe rule's
-    # own number, in irradiance at the table: tests/scene/test_general.py)
+    # room), facing down; the lamp outshines it by a wide margin in radiance (74x as calibrated
+    # with the camera's haze, docs/sensor-model.md; the severe rule's own number, in irradiance
+    # at the table, ~140: tests/scene/test_general.py)
     ceiling = [s for s in bench.scene.shapes() if s.id() == "ceiling_light"]
     assert len(ceiling) == 1 and ceiling[0].emitter() is not None
     assert ceiling[0].bbox().min.z > 1.5
-    assert _grey(d["lamp_radiance"]) >= 100 * _grey(d["ambient"])
+    assert _grey(d["lamp_radiance"]) >= 50 * _grey(d["ambient"])
     assert not bench.spec.has_integrator
 
 

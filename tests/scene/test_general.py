@@ -66,8 +66,9 @@ def test_never_the_benchmark_lamp_or_table(members):
 
 def test_the_benchmark_scene_is_severe_by_the_rule():
     """The rule's number applied to the benchmark scene's own light (its lamp radiance, and its
-    room light: the ceiling patch's radiance and geometry, read from the file): several times the
-    threshold and some ten times a lamp in a lit room (at most ~30; docs/perception.md)."""
+    room light: the ceiling patch's radiance and geometry, read from the file): over the threshold
+    (~140 as calibrated with the camera's haze) and several times a lamp in a lit room (at most
+    ~30; docs/perception.md)."""
     import xml.etree.ElementTree as ET
 
     from glowsim.scene.family_desc import CeilingLight
@@ -87,7 +88,8 @@ def test_the_benchmark_scene_is_severe_by_the_rule():
                         table=None, objects=(), distractors=(), lamp=None)
     e = table_irradiance(bench)
     assert e == pytest.approx(luminance(room) * light.width * light.depth / light.origin[2] ** 2)
-    assert math.pi * luminance(lamp) / e > 3 * SEVERE_CONTRAST
+    assert math.pi * luminance(lamp) / e > SEVERE_CONTRAST
+    assert math.pi * luminance(lamp) / e > 4 * 30.0          # a lamp in a lit room reaches ~30
 
 
 @pytest.mark.parametrize("images,seed", [(4000, 4), (160, 7)])

@@ -74,6 +74,7 @@ def test_the_wide_halo_mixes_in_only_with_its_share(cal):
     (["--halo", "0", "3"], r"^calibrate: --halo 0 3: the halo's radius and exponent"),
     (["--colour-only"], r"^calibrate: --colour-only needs --start-from FILE --start-all"),
     (["--hold-camera", "--beta", "2"], r"^calibrate: --hold-camera holds the glare and the vignetting"),
+    (["--apply", "earlier.json", "--no-fit"], r"^calibrate: --apply measures an earlier result's constants"),
 ])
 def test_a_bad_option_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch, args, message):
     """A bad --halo shape, or --colour-only without its constants: one line, nothing written."""
@@ -323,3 +324,41 @@ def test_far_colour_script_takes_the_median_over_frames(repo_script, tmp_path, m
                                      "--scene", str(tmp_path / "none.xml")])
     with pytest.raises(SystemExit, match="^far_colour: no scene file"):
         mod.main()
+
+
+def test_apply_measures_an_earlier_results_constants(cal, tmp_path, monkeypatch):
+    """--apply: no fit; the table is measured at the file's constants (its glare's shape too), and
+    nothing is written into the preset or the scene without --write-preset."""
+    if not cal.REFERENCE.exists():
+        pytest.skip("the reference captures (../shared/reference) are not on this machine")
+    import json
+
+    fitted = {"radiometric_constant": 4.0e4, "glare_fraction": 0.1, "halo_fraction": 0.2,
+              "halo_px": 40.0, "halo_exponent": 6.0, "glare_exponent": 3.0, "glare_core_px": 10.0,
+              "gamma_reference": 3.0, "lamp_radiance": 100.0, "glare_tint": [1, 1, 1],
+              "lamp_colour_raw": [1, 1, 1], "vignetting_exponent": 1.5, "ambient_scale": 1.0}
+    (tmp_path / "earlier.json").write_text(json.dumps({"fitted": fitted}))
+    presets = (cal.REPO / "glowsim" / "sensor" / "presets.py").read_text()
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--apply", str(tmp_path / "earlier.json"),
+                                     "--out", str(tmp_path / "r.json"), "--figure", str(tmp_path / "f.png")])
+    cal.main()
+    result = json.loads((tmp_path / "r.json").read_text())
+    assert result["fitted"]["radiometric_constant"] == 4.0e4
+    assert result["fitted"]["halo_fraction"] == 0.2 and result["fitted"]["halo_px"] == 40.0
+    assert np.isfinite(result["loss"])
+    assert (cal.REPO / "glowsim" / "sensor" / "presets.py").read_text() == presets
+
+
+@pytest.mark.parametrize("content, message", [
+    ("not json", "not a calibrate.py result.json"),
+    ('{"other": 1}', "not a calibrate.py result.json"),
+])
+def test_apply_refuses_a_file_that_is_not_a_result_in_one_line(cal, tmp_path, monkeypatch, content, message):
+    bad = tmp_path / "bad.json"
+    bad.write_text(content)
+    out = tmp_path / "r.json"
+    monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--apply", str(bad),
+                                     "--out", str(out), "--figure", str(tmp_path / "f.png")])
+    with pytest.raises(SystemExit, match=message):
+        cal.main()
+    assert not out.exists()
