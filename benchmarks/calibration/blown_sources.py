@@ -184,11 +184,6 @@ def main() -> None:
     print_sources(out["glare"], out["no_glare"])
 
     if args.housing is not None or args.diffuser_cm is not None:
-        from glowsim.bench.protocol import load_protocol
-        from glowsim.bench.renders import protocol_poses
-        from glowsim.scene.render import render_scene
-
-        proto = load_protocol("paper")
         label = ", ".join(t for t in (
             None if args.housing is None else f"housing {args.housing:g}",
             None if args.diffuser_cm is None else f"diffuser {args.diffuser_cm:g} cm") if t)
@@ -196,12 +191,8 @@ def main() -> None:
             work = Path(args.work or tmp) / label.replace(" ", "_").replace(",", "")
             variant = scene_variant(cal.SCENE, work, args.housing, args.diffuser_cm)
             try:
-                poses = protocol_poses(proto)[:args.views]
-                rdir = render_scene(variant, work / "renders", views=poses,
-                                    seed=proto.seed("render"), spp=proto.render.spp,
-                                    resolution=tuple(proto.render.resolution),
-                                    max_depth=proto.render.max_depth, denoise=proto.render.denoise)
-                hv, hm = cal.load_hdrs(Path(rdir), args.views)
+                rdir = cal.paper_view_renders(variant, work / "renders", args.views)
+                hv, hm = cal.load_hdrs(rdir, args.views)
                 inst_v = [np.asarray(Image.open(q))
                           for q in sorted(Path(rdir).glob("view_*/instances.png"))[:args.views]]
             finally:

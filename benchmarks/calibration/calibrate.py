@@ -170,6 +170,28 @@ def vignetting_of(c: dict[str, float]) -> float:
     return float(c.get("vignetting_exponent", preset("d435").optics.vignetting_exponent))
 
 
+def glared_irradiance(v: View, c: dict[str, float]) -> tuple[torch.Tensor, torch.Tensor]:
+    """One view's sensor-plane irradiance (camera raw, before vignetting) for constants c: its
+    parts mixed by `mixing(c)`, with the near tail and (where the view has it and c's
+    `halo_fraction` > 0) the haze; and its core-only image, the same light without glare."""
+    eta, eta_h, lamp, amb = mixing(c)
+    core = amb * v.core_a + lamp * v.core_b
+    irr = (1 - eta) * core + eta * (amb * v.tail_a + lamp * v.tail_b)
+    if v.halo_a is not None and c.get("halo_fraction", 0.0) > 0:
+        irr = irr + eta_h * (amb * (v.halo_a - v.core_a) + lamp * (v.halo_b - v.core_b))
+    return irr, core
+
+
+def mixing(c: dict[str, float]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, float]:
+    """The constants' glare shares per raw channel (η, η_h, tinted), the lamp's light per raw
+    channel and the room's factor, as `simulate` mixes a view's parts."""
+    tint = torch.tensor(tuple(c.get("glare_tint", (1.0, 1.0, 1.0))), dtype=torch.float32)
+    eta = (c["glare_fraction"] * tint).clamp(0, 1).view(3, 1, 1)
+    eta_h = (c.get("halo_fraction", 0.0) * tint).clamp(0, 1).view(3, 1, 1)
+    colour = torch.tensor(c.get("lamp_colour_raw", (1.0, 1.0, 1.0)), dtype=torch.float32).view(3, 1, 1)
+    return eta, eta_h, c["lamp_radiance"] * colour, c.get("ambient_scale", 1.0)   # lamp per raw channel; room vs the render's
+
+
 def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list[np.ndarray]:
     """Captures at the default options (seed = view index) for constants c (K, L, η, γ_ref); with
     `auto`, after the auto-exposure and auto white balance converged (the `auto` condition)."""
@@ -181,16 +203,9 @@ def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list
                                     "isp.gamma_reference": c["gamma_reference"],
                                     "optics.vignetting_exponent": vignetting_of(c)})
     cam = Camera(cfg)
-    eta = (c["glare_fraction"] * torch.tensor(tint, dtype=torch.float32)).clamp(0, 1).view(3, 1, 1)
-    colour = torch.tensor(c.get("lamp_colour_raw", (1.0, 1.0, 1.0)), dtype=torch.float32).view(3, 1, 1)
-    lamp = c["lamp_radiance"] * colour       # the lamp's light per raw channel
-    amb = c.get("ambient_scale", 1.0)        # the room's light, relative to the render's
-    eta_h = (c.get("halo_fraction", 0.0) * torch.tensor(tint, dtype=torch.float32)).clamp(0, 1).view(3, 1, 1)
     out = []
     for i, v in enumerate(views):
-        irr = (1 - eta) * (amb * v.core_a + lamp * v.core_b) + eta * (amb * v.tail_a + lamp * v.tail_b)
-        if v.halo_a is not None and c.get("halo_fraction", 0.0) > 0:
-            irr = irr + eta_h * (amb * (v.halo_a - v.core_a) + lamp * (v.halo_b - v.core_b))
+        irr, _ = glared_irradiance(v, c)
         irr = irr * relative_illumination(irr.shape[1], irr.shape[2], cfg.optics, v.focal_px)
         prep = cam.prepare_irradiance(irr)
         p = CameraParams.default()
@@ -411,6 +426,27 @@ def protocol_renders(name: str) -> Path:
     return ensure_renders(proto, scene, read_spec(scene).content_hash, progress=True)
 
 
+def paper_view_renders(scene: Path, out: Path, count: int, params: dict | None = None) -> Path:
+    """The first `count` views of the `paper` protocol rendered from `scene` as the protocol
+    renders them (its render seed, spp, resolution, depth and denoising), with `params`, into
+    `out` (the render cache reuses them)."""
+    from glowsim.bench.protocol import load_protocol
+    from glowsim.bench.renders import protocol_poses
+    from glowsim.scene.render import render_scene
+
+    proto = load_protocol("paper")
+    return Path(render_scene(scene, out, views=protocol_poses(proto)[:count], seed=proto.seed("render"),
+                             spp=proto.render.spp, resolution=tuple(proto.render.resolution),
+                             max_depth=proto.render.max_depth, denoise=proto.render.denoise,
+                             params=params or {}))
+
+
+def tuples(values: dict) -> dict:
+    """A result.json's constants with its JSON lists back as tuples (the glare's tint, the lamp's
+    raw colour)."""
+    return {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()}
+
+
 def paper_denoise() -> bool:
     """Whether the `paper` protocol's renders are denoised (its [render] denoise)."""
     from glowsim.bench.protocol import load_protocol
@@ -584,6 +620,16 @@ def write_scene(values: dict, scene: Path, base: tuple[float, float, float],
     return lamp, amb
 
 
+def stated_loss(views: list[View], values: dict, ref: dict, ref_auto: dict, args) -> float:
+    """The loss as the main fit states it, at fixed constants: the default condition's terms and,
+    with --fit-auto W, W times the auto condition's."""
+    loss = loss_of(stats_of(views, values), ref, args.fit_detail, args.fit_vignetting, args.fit_structure)
+    if args.fit_auto:
+        loss += args.fit_auto * loss_of(stats_of(views, values, auto=True), ref_auto,
+                                        args.fit_detail, args.fit_vignetting, args.fit_structure)
+    return loss
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = ap.add_mutually_exclusive_group(required=True)
@@ -710,7 +756,7 @@ def main() -> None:
              "glare_tint": (1.0, 1.0, 1.0)}
     if args.start_from:
         earlier = json.loads(args.start_from.read_text())["fitted"]
-        start.update({k: (tuple(v) if isinstance(v, list) else v) for k, v in earlier.items()
+        start.update({k: v for k, v in tuples(earlier).items()
                       if k in ("lamp_radiance", "lamp_colour_raw")
                       or (args.start_all and k in ("radiometric_constant", "glare_fraction", "halo_fraction",
                                                    "ambient_scale", "vignetting_exponent"))})
@@ -744,7 +790,7 @@ def main() -> None:
         values = dict(start, **shape)
         best = (values, None, float("nan"), views)
     if applied is not None:         # an earlier fit's constants, measured (and written) as they are
-        values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in applied.items()}
+        values = tuples(applied)
         halo = (values["halo_px"], values["halo_exponent"]) if values.get("halo_fraction") else None
         views = split_views(hdrs, ambients, lamp0, focal, values["glare_exponent"],
                             values["glare_core_px"], halo)
@@ -752,11 +798,7 @@ def main() -> None:
             sys.exit(f"calibrate: --apply {args.apply}: its room light is scaled "
                      f"(ambient_scale {values['ambient_scale']:.4g}); give the views' lamp-off "
                      "render with --ambient-render")
-        loss = loss_of(stats_of(views, values), ref, args.fit_detail, args.fit_vignetting, args.fit_structure)
-        if args.fit_auto:           # the loss as the fit states it
-            loss += args.fit_auto * loss_of(stats_of(views, values, auto=True), ref_auto,
-                                            args.fit_detail, args.fit_vignetting, args.fit_structure)
-        best = (values, None, loss, views)
+        best = (values, None, stated_loss(views, values, ref, ref_auto, args), views)
     grid = [] if (args.no_fit or args.colour_only or applied is not None) else [(b, r) for b in (args.beta or BETAS)
                                                           for r in (args.core_px or CORES)]
     for beta, core in grid:
@@ -775,11 +817,7 @@ def main() -> None:
     if args.colour_only:
         print("lamp colour:")
         values = fit_colour(views, ref, values, args.max_evals)
-        loss = loss_of(stats_of(views, values), ref, args.fit_detail, args.fit_vignetting,
-                       args.fit_structure)
-        if args.fit_auto:           # the loss as the main fit states it
-            loss += args.fit_auto * loss_of(stats_of(views, values, auto=True), ref_auto,
-                                            args.fit_detail, args.fit_vignetting, args.fit_structure)
+        loss = stated_loss(views, values, ref, ref_auto, args)
     elif not (args.no_tint or args.no_fit or applied is not None):
         print(f"lamp colour (glare exponent {values['glare_exponent']}):")
         values = fit_colour(views, ref, values, args.max_evals // 2)

@@ -70,44 +70,21 @@ def parse_shape(text: str) -> dict[str, float]:
 def far_veil_share(views, c: dict, frames, far_px: float = 80.0) -> float:
     """The glare's share of the far field's light: per frame, over the pixels more than `far_px`
     from its blown-out region, the median of (irradiance − its core-only image) / irradiance in the
-    green raw channel (before vignetting, which scales both alike); the median over frames. NaN
-    when no frame has such pixels."""
+    green raw channel (`calibrate.glared_irradiance`, before vignetting, which scales both alike);
+    the median over frames. NaN when no frame has such pixels."""
     import numpy as np
     from scipy import ndimage
 
+    import calibrate as cal
     from glowsim.sensor.stats import blown_out
 
-    eta, eta_h = c["glare_fraction"], c.get("halo_fraction", 0.0)
-    lamp, amb = c.get("lamp_radiance", 1.0), c.get("ambient_scale", 1.0)
     shares = []
     for v, f in zip(views, frames):
-        core = amb * v.core_a[1] + lamp * v.core_b[1]
-        irr = (1 - eta) * core + eta * (amb * v.tail_a[1] + lamp * v.tail_b[1])
-        if v.halo_a is not None and eta_h > 0:
-            irr = irr + eta_h * (amb * (v.halo_a[1] - v.core_a[1]) + lamp * (v.halo_b[1] - v.core_b[1]))
-        far = ndimage.distance_transform_edt(~blown_out(f)) > far_px
-        irr, core = irr.numpy(), core.numpy()
-        ok = far & (irr > 0)
+        irr, core = (x[1].numpy() for x in cal.glared_irradiance(v, c))
+        ok = (ndimage.distance_transform_edt(~blown_out(f)) > far_px) & (irr > 0)
         if ok.any():
             shares.append(float(np.median((irr[ok] - core[ok]) / irr[ok])))
     return float(np.median(shares)) if shares else float("nan")
-
-
-def ambient_renders(views: int, work: Path) -> Path:
-    """The first `views` views of `paper` rendered as the protocol renders them, with the lamp
-    off (the room's light alone), into `work` (the render cache reuses them)."""
-    from glowsim.bench.protocol import load_protocol
-    from glowsim.bench.renders import protocol_poses
-    from glowsim.scene.render import render_scene
-
-    import calibrate as cal
-
-    proto = load_protocol("paper")
-    return Path(render_scene(cal.SCENE, work, views=protocol_poses(proto)[:views],
-                             seed=proto.seed("render"), spp=proto.render.spp,
-                             resolution=tuple(proto.render.resolution),
-                             max_depth=proto.render.max_depth, denoise=proto.render.denoise,
-                             params={"lamp_radiance": 0}))
 
 
 def main() -> None:
@@ -153,8 +130,8 @@ def main() -> None:
     focal = cal.focal_lengths(metas, hdrs)
     ambients = None
     if rooms:
-        ambients = cal.load_hdrs(args.ambient_renders or ambient_renders(len(hdrs), args.work / "ambient"),
-                                 len(hdrs))[0]
+        ambients = cal.load_hdrs(args.ambient_renders or cal.paper_view_renders(
+            cal.SCENE, args.work / "ambient", len(hdrs), {"lamp_radiance": 0}), len(hdrs))[0]
         if len(ambients) != len(hdrs):
             sys.exit(f"psf_scan: {len(ambients)} lamp-off views for {len(hdrs)} views; render the same views")
     d = preset("d435")
@@ -192,16 +169,18 @@ def measure_shape(cal, hdrs, focal, c: dict, solve: float | None, ambients=None)
         lo, hi = math.log(c["radiometric_constant"]) - 2.5, math.log(c["radiometric_constant"]) + 2.5
         for _ in range(14):
             mid = 0.5 * (lo + hi)
-            s = cal.stats_of(views, dict(c, radiometric_constant=math.exp(mid)))
+            frames = cal.simulate(views, dict(c, radiometric_constant=math.exp(mid)))
+            s = cal.measure(frames, jpeg=True)
             if abs(s["mean_y"] - solve) < MEAN_Y_TOL:
                 break
             lo, hi = (mid, hi) if s["mean_y"] < solve else (lo, mid)
         c = dict(c, radiometric_constant=math.exp(mid))
     else:
-        s = cal.stats_of(views, c)
+        frames = cal.simulate(views, c)
+        s = cal.measure(frames, jpeg=True)
     sa = cal.stats_of(views, c, auto=True)
     return {"radiometric_constant": round(c["radiometric_constant"], 2), "default": pick(s),
-            "auto": pick(sa), "far_veil_share": round(far_veil_share(views, c, cal.simulate(views, c)), 4)}
+            "auto": pick(sa), "far_veil_share": round(far_veil_share(views, c, frames), 4)}
 
 
 def pick(s: dict) -> dict:
