@@ -71,7 +71,10 @@ def default_components(config: BenchConfig) -> Components:
     flow = load_flow(config.flow_weights, detector_path=config.detector_weights).to(config.device)
     det_path = Path(config.detector_weights or default_path("detector"))
     flow_path = Path(config.flow_weights or default_path("flow"))
+    from glowsim.sensor.presets import preset_digest
+
     identity = {"sensor": config.protocol.sensor.preset,
+                "sensor_config": preset_digest(config.protocol.sensor.preset),
                 "detector_sha256": sha256_file(det_path), "flow_sha256": sha256_file(flow_path)}
     return Components(camera, Perception(detector, flow), identity)
 

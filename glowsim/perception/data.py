@@ -80,14 +80,11 @@ OBJECT_EV_STEPS: tuple[float, ...] = tuple(k / 2 for k in range(-4, 15))
 
 
 def camera_digest(name: str) -> str:
-    """sha256 (16 hex digits) of the sensor preset `name`'s constants, as the data set's config
-    records them."""
-    import hashlib
+    """The digest of the sensor preset `name` (`glowsim.sensor.presets.preset_digest`), as the
+    data set's config records it."""
+    from glowsim.sensor.presets import preset_digest
 
-    from glowsim.sensor.presets import preset
-
-    text = json.dumps(preset(name).to_dict(), sort_keys=True)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+    return preset_digest(name)
 
 
 @dataclass(frozen=True)

@@ -76,8 +76,14 @@ def _setup(out_dir: Path | None, tiny: bool, threads: int | None, device: str) -
 
 def _data_entry(data_dir: Path) -> dict[str, Any]:
     info = read_info(data_dir)
-    return {"dir": str(data_dir), "seed": info.get("seed"), "hash": info.get("hash"),
-            "kind": info.get("kind", "rendered"), "counts": info.get("counts")}
+    entry = {"dir": str(data_dir), "seed": info.get("seed"), "hash": info.get("hash"),
+             "kind": info.get("kind", "rendered"), "counts": info.get("counts")}
+    # the camera the data set was captured through (its preset's digest): weights trained through
+    # another preset read other frames than the benchmark's (tests/perception/test_weights.py)
+    camera = (info.get("config") or {}).get("camera_config")
+    if camera is not None:
+        entry["camera_config"] = camera
+    return entry
 
 
 def _scaled(sample: Sample, cfg: DetectorConfig) -> np.ndarray:

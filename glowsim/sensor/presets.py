@@ -108,3 +108,13 @@ def preset(name: str) -> SensorConfig:
     except KeyError:
         raise SensorInputError(f"unknown sensor preset {name!r}",
                                f"choose one of {', '.join(PRESETS)}") from None
+
+
+def preset_digest(name: str) -> str:
+    """sha256 (16 hex digits) of the preset `name`'s constants: what a data set's config, a
+    weights entry and a benchmark run record as the camera they were made through."""
+    import hashlib
+    import json
+
+    text = json.dumps(preset(name).to_dict(), sort_keys=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]

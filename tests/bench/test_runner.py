@@ -286,3 +286,16 @@ def test_the_bench_command_ends_by_saying_ci_is_a_smoke_run(monkeypatch, capsys,
         runner.bench_command("nf_grad", protocol, None, tmp_path / protocol, progress=False)
         last = capsys.readouterr().out.strip().splitlines()[-1]
         assert ("`ci` is a smoke run" in last and "say nothing about the methods" in last) == smoke
+
+
+def test_the_default_components_name_the_camera_preset_by_its_constants(tmp_path):
+    # results.json says which camera made its frames: the preset's name and the digest of its
+    # constants (a refit of the preset keeps the name and changes every frame)
+    from glowsim.bench.config import default_components
+    from glowsim.sensor.presets import preset_digest
+
+    cfg = make_config(protocol(tmp_path), ["default"], out=tmp_path / "o", progress=False)
+    ident = default_components(cfg).identity
+    assert ident["sensor"] == cfg.protocol.sensor.preset
+    assert ident["sensor_config"] == preset_digest(cfg.protocol.sensor.preset)
+    assert preset_digest("d435") != preset_digest("ideal")

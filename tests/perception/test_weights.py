@@ -114,3 +114,18 @@ def test_a_copy_under_another_name_or_folder_is_verified_by_its_hash(folder, tmp
 def test_saved_file_loads_with_weights_only(folder):
     payload = torch.load(folder / "detector.pt", weights_only=True)
     assert payload["format"] == W.FORMAT and payload["kind"] == "detector"
+
+
+def test_the_shipped_networks_were_trained_through_the_shipped_camera():
+    # a refit of the d435 preset changes every frame the benchmark shows the detector; weights
+    # trained on a data set captured through another preset are stale (as the policy's reward
+    # detector is checked in tests/gym/test_learned.py), and the flow must be of the shipped detector
+    from glowsim.perception.data import camera_digest
+
+    files = W.read_manifest(W.default_path("detector").parent)["files"]
+    det, flow = files["detector.pt"], files["flow.pt"]
+    for name, entry in (("detector", det), ("flow", flow)):
+        assert entry["data"].get("camera_config") == camera_digest("d435"), \
+            f"the shipped {name} was trained through another d435 preset: retrain it (docs/results.md, 'Shipped weights')"
+    assert det["data"]["hash"] == flow["data"]["hash"], "detector and flow were trained on different data sets"
+    assert flow["detector_sha256"] == det["sha256"]
