@@ -1,0 +1,191 @@
+"""Where the real auto frames' dark pixels are, and whether the simulated views see the same place.
+
+The calibration misses one statistic: the auto-exposure + auto white balance captures have 3.6 %
+of their pixels darker than Y = 25, the simulated auto frames almost none. This script measures:
+
+1. the real auto captures' dark pixels by distance from the frame centre (over the half
+   diagonal) and their mean map over the captures (`--map`);
+2. the part of each `paper` view that misses the benchmark table's top (the rays that land
+   beyond its 1.2 x 0.8 m rectangle: the floor and the room), from the protocol's poses and the
+   D435's field of view, with its mean map beside the real dark map, and the luma of those
+   pixels and of the table's in the simulated auto frames of a bench run (`--bench`);
+3. with `--floor-factor F --write-renders DIR`, a copy of the protocol's renders with those
+   pixels' radiance scaled by F (an image-space ablation: a floor and room beyond the table of F
+   times their light; the camera's glare is applied afterwards, on the copy), to measure with
+   `calibrate.py --render DIR --no-fit`.
+
+    python benchmarks/calibration/dark_pixels.py --bench out/bench_paper_h2_s2024 --map out/dark_pixels.png --json out/dark_pixels.json
+    python benchmarks/calibration/dark_pixels.py --floor-factor 0 --write-renders out/floor_000
+    python benchmarks/calibration/calibrate.py --render out/floor_000 --no-fit --out out/floor_000.json --figure out/floor_000.png
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+REFERENCE_AUTO = ROOT.parent / "shared" / "reference" / "d435-backlit" / "auto_exposure"
+#: The benchmark table's top: a rectangle at z = 0 of these half sizes (scenes/tabletop_backlit.xml,
+#: shape `table`, scale 0.6 x 0.4).
+TABLE_HALF = (0.6, 0.4)
+#: Y below this is dark (the calibration's statistic, glowsim.sensor.stats).
+DARK_Y = 25.0
+BANDS = ((0.0, 0.5), (0.5, 0.7), (0.7, 0.85), (0.85, 1.01))
+
+
+def luma(rgb: np.ndarray) -> np.ndarray:
+    return rgb[..., :3].astype(np.float64) @ np.array([0.299, 0.587, 0.114])
+
+
+def radius_map(h: int, w: int) -> np.ndarray:
+    """Each pixel's distance from the frame centre over the half diagonal."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    return np.hypot(xx - (w - 1) / 2, yy - (h - 1) / 2) / math.hypot((w - 1) / 2, (h - 1) / 2)
+
+
+def band_shares(dark_mean: np.ndarray) -> list[dict]:
+    """Per radial band: its mean dark fraction and its share of all the dark pixels."""
+    r = radius_map(*dark_mean.shape)
+    total = float(dark_mean.sum()) or 1.0
+    return [{"band": [lo, min(hi, 1.0)], "dark_fraction": float(dark_mean[(r >= lo) & (r < hi)].mean()),
+             "share_of_dark": float(dark_mean[(r >= lo) & (r < hi)].sum() / total)} for lo, hi in BANDS]
+
+
+def table_miss_mask(pose, width: int, height: int, fov_x_deg: float,
+                    half: tuple[float, float] = TABLE_HALF) -> np.ndarray:
+    """True where the pinhole ray of a pixel of `pose` does not land on the table top (z = 0,
+    |x| < half[0], |y| < half[1]): it goes up, or lands beyond the table's edge."""
+    fx = width / (2.0 * math.tan(math.radians(fov_x_deg) / 2.0))
+    u, v = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    # Mitsuba's camera frame (ViewPose.look_at_matrix): +x left, +y up, +z forward
+    d_cam = np.stack([-(u - width / 2) / fx, -(v - height / 2) / fx, np.ones_like(u)], -1)
+    m = pose.look_at_matrix()
+    d = d_cam @ m[:3, :3].T
+    o = m[:3, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -o[2] / d[..., 2]
+    x, y = o[0] + t * d[..., 0], o[1] + t * d[..., 1]
+    on = (t > 0) & (np.abs(x) < half[0]) & (np.abs(y) < half[1])
+    return ~on
+
+
+def real_dark(folder: Path) -> tuple[np.ndarray, list[float]]:
+    from PIL import Image
+
+    files = sorted(folder.glob("*.jpg"))
+    if not files:
+        sys.exit(f"dark_pixels: no JPEG captures in {folder}; pass the auto captures' folder with --reference")
+    acc, fr = None, []
+    for f in files:
+        d = luma(np.asarray(Image.open(f).convert("RGB"))) < DARK_Y
+        acc = d.astype(np.float64) if acc is None else acc + d
+        fr.append(float(d.mean()))
+    return acc / len(files), fr
+
+
+def quartiles(x) -> list[float]:
+    return [float(v) for v in np.percentile(np.asarray(x), [25, 50, 75, 90])]
+
+
+def write_scaled_renders(src: Path, dst: Path, factor: float, fov_x_deg: float) -> list[float]:
+    """A copy of the render folder `src` with each view's off-table pixels scaled by `factor`
+    (manifest hashes updated); the off-table fraction of each view."""
+    from glowsim.imageio import read_exr, write_exr
+    from glowsim.scene.views import ViewPose
+
+    if dst.exists():
+        sys.exit(f"dark_pixels: {dst} exists; pass a new folder to --write-renders")
+    shutil.copytree(src, dst)
+    man = json.loads((dst / "manifest.json").read_text())
+    fr = []
+    for vd in sorted(dst.glob("view_*")):
+        pose = ViewPose.from_dict(json.loads((vd / "meta.json").read_text())["pose"])
+        img = read_exr(vd / "hdr.exr")
+        off = table_miss_mask(pose, img.shape[1], img.shape[0], fov_x_deg)
+        img[off] *= factor
+        write_exr(vd / "hdr.exr", img)
+        man["sha256"][f"{vd.name}/hdr.exr"] = hashlib.sha256((vd / "hdr.exr").read_bytes()).hexdigest()
+        fr.append(float(off.mean()))
+    (dst / "manifest.json").write_text(json.dumps(man, indent=2))
+    return fr
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--reference", type=Path, default=REFERENCE_AUTO, help="the real auto captures")
+    ap.add_argument("--protocol", default="paper")
+    ap.add_argument("--bench", type=Path, help="a bench run folder of the protocol: its images/auto frames")
+    ap.add_argument("--map", type=Path, help="write the real dark map beside the simulated off-table map (PNG)")
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--floor-factor", type=float, help="with --write-renders: scale the off-table radiance")
+    ap.add_argument("--write-renders", type=Path)
+    args = ap.parse_args(argv)
+    if (args.floor_factor is None) != (args.write_renders is None):
+        sys.exit("dark_pixels: --floor-factor and --write-renders go together")
+    if args.floor_factor is not None and args.floor_factor < 0:
+        sys.exit(f"dark_pixels: --floor-factor {args.floor_factor:g} must be >= 0")
+
+    from glowsim.bench.protocol import load_protocol
+    from glowsim.bench.renders import protocol_poses
+    from glowsim.scene.views import D435_FOV_X_DEG
+
+    proto = load_protocol(args.protocol)
+    w, h = proto.render.resolution
+    if args.write_renders is not None:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from calibrate import protocol_renders
+
+        fr = write_scaled_renders(Path(protocol_renders(args.protocol)), args.write_renders,
+                                  args.floor_factor, D435_FOV_X_DEG)
+        print(f"wrote {len(fr)} views to {args.write_renders}: off-table radiance x {args.floor_factor:g} "
+              f"(off-table fraction median {np.median(fr):.3f})")
+        return 0
+
+    dark_mean, real_fr = real_dark(args.reference)
+    poses = protocol_poses(proto)
+    masks = [table_miss_mask(p, w, h, D435_FOV_X_DEG) for p in poses]
+    miss_mean = np.mean(masks, axis=0)
+    out = {"real_auto": {"images": len(real_fr), "dark_quartiles_p25_p50_p75_p90": quartiles(real_fr),
+                         "bands": band_shares(dark_mean)},
+           "simulated_views": {"protocol": args.protocol, "views": len(poses), "table_half_m": TABLE_HALF,
+                               "off_table_quartiles_p25_p50_p75_p90": quartiles([m.mean() for m in masks]),
+                               "bands": band_shares(miss_mean)},
+           "map_correlation": float(np.corrcoef(dark_mean.ravel(), miss_mean.ravel())[0, 1])}
+    if args.bench is not None:
+        from PIL import Image
+
+        off_y, on_y, dark = [], [], []
+        for i, m in enumerate(masks):
+            f = args.bench / "images" / "auto" / f"view_{i:03d}.png"
+            if not f.is_file():
+                sys.exit(f"dark_pixels: {f} missing; pass a bench run folder of --protocol {args.protocol} "
+                         "that ran the auto strategy")
+            y = luma(np.asarray(Image.open(f).convert("RGB")))
+            dark.append(float((y < DARK_Y).mean()))
+            if m.mean() > 0.05:
+                off_y.append(float(np.median(y[m])))
+                on_y.append(float(np.median(y[~m])))
+        out["simulated_auto"] = {"bench": str(args.bench), "dark_median": float(np.median(dark)),
+                                 "views_with_5pct_off_table": len(off_y),
+                                 "off_table_median_y": float(np.median(off_y)) if off_y else None,
+                                 "on_table_median_y": float(np.median(on_y)) if on_y else None}
+    print(json.dumps(out, indent=1))
+    if args.map is not None:
+        from PIL import Image
+
+        pair = np.concatenate([dark_mean, np.full((h, 8), 0.5), miss_mean], axis=1)
+        Image.fromarray((np.clip(pair * 4, 0, 1) * 255).astype(np.uint8)).save(args.map)
+    if args.json is not None:
+        args.json.write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

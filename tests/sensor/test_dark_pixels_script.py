@@ -1,0 +1,83 @@
+"""benchmarks/calibration/dark_pixels.py: the off-table mask of a view, the dark map's radial
+bands, and the scaled-render ablation that writes a copy and never the source."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from glowsim.scene.views import ViewPose
+
+
+@pytest.fixture()
+def mod(repo_script):
+    return repo_script("benchmarks/calibration/dark_pixels.py")
+
+
+def straight_down(height: float) -> ViewPose:
+    return ViewPose(index=0, origin=(0.0, 0.0, height), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0),
+                    radius=height, elevation_deg=90.0, azimuth_deg=0.0, roll_deg=0.0)
+
+
+def test_a_camera_straight_down_sees_the_table_footprint_the_pinhole_gives(mod):
+    # at height h with a horizontal field of view f, the frame covers 2 h tan(f/2) across; a
+    # table narrower than that leaves exactly the rest of the frame off the table
+    w, h_px, fov, height = 64, 48, 60.0, 1.0
+    across = 2 * height * math.tan(math.radians(fov / 2))
+    down = across * h_px / w
+    half = (across / 4, down / 2 + 1.0)          # half the frame's width, all of its height
+    m = mod.table_miss_mask(straight_down(height), w, h_px, fov, half)
+    assert m[:, : w // 4].all() and m[:, -w // 4:].all() and not m[:, w // 4 + 1: -w // 4 - 1].any()
+    assert m.mean() == pytest.approx(0.5, abs=2 / w)
+    assert not mod.table_miss_mask(straight_down(height), w, h_px, fov, (10.0, 10.0)).any()
+
+
+def test_a_camera_looking_at_the_horizon_misses_the_table_above_it(mod):
+    pose = ViewPose(index=0, origin=(0.0, -2.0, 0.3), target=(0.0, 0.0, 0.3), up=(0.0, 0.0, 1.0),
+                    radius=2.0, elevation_deg=0.0, azimuth_deg=0.0, roll_deg=0.0)
+    m = mod.table_miss_mask(pose, 32, 24, 60.0, (5.0, 5.0))
+    assert m[:12].all()                           # the upper half looks up: never the table
+    assert not m[-1].all()                        # the bottom row lands on it
+
+
+def test_band_shares_locate_dark_corners(mod):
+    r = mod.radius_map(48, 64)
+    dark = (r > 0.9).astype(float)
+    bands = mod.band_shares(dark)
+    assert [b["share_of_dark"] for b in bands][:3] == [0.0, 0.0, 0.0]
+    assert bands[-1]["share_of_dark"] == pytest.approx(1.0)
+    assert sum(b["share_of_dark"] for b in bands) == pytest.approx(1.0)
+
+
+def test_scaled_renders_change_only_the_off_table_pixels_of_a_copy(mod, tmp_path):
+    from glowsim.imageio import read_exr, write_exr
+
+    src = tmp_path / "src"
+    (src / "view_000").mkdir(parents=True)
+    img = np.full((24, 32, 3), 2.0, np.float32)
+    write_exr(src / "view_000" / "hdr.exr", img)
+    pose = straight_down(1.5)     # 1.73 m across: wider than the 1.2 m table
+    (src / "view_000" / "meta.json").write_text(json.dumps({"pose": pose.to_dict()}))
+    (src / "manifest.json").write_text(json.dumps({"sha256": {"view_000/hdr.exr": "x"}}))
+    before = (src / "view_000" / "hdr.exr").read_bytes()
+    fr = mod.write_scaled_renders(src, tmp_path / "dst", 0.25, 60.0)
+    out = read_exr(tmp_path / "dst" / "view_000" / "hdr.exr")
+    off = mod.table_miss_mask(pose, 32, 24, 60.0)
+    assert 0 < off.mean() < 1 and fr[0] == pytest.approx(off.mean())
+    np.testing.assert_allclose(out[off], 0.5)
+    np.testing.assert_allclose(out[~off], 2.0)
+    assert (src / "view_000" / "hdr.exr").read_bytes() == before
+    assert json.loads((tmp_path / "dst" / "manifest.json").read_text())["sha256"]["view_000/hdr.exr"] != "x"
+    with pytest.raises(SystemExit, match="exists"):
+        mod.write_scaled_renders(src, tmp_path / "dst", 0.25, 60.0)
+
+
+def test_bad_arguments_are_one_line_errors(mod, tmp_path):
+    with pytest.raises(SystemExit, match="go together"):
+        mod.main(["--floor-factor", "0.5"])
+    with pytest.raises(SystemExit, match="must be >= 0"):
+        mod.main(["--floor-factor", "-1", "--write-renders", str(tmp_path / "x")])
+    with pytest.raises(SystemExit, match="no JPEG captures"):
+        mod.main(["--reference", str(tmp_path)])
