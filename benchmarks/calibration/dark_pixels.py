@@ -21,38 +21,29 @@ of their pixels darker than Y = 25, the simulated auto frames almost none. This 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
-import math
 import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-REFERENCE_AUTO = ROOT.parent / "shared" / "reference" / "d435-backlit" / "auto_exposure"
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from glowsim.io import sha256_file, write_json_atomic  # noqa: E402
+from glowsim.sensor.errors import SensorInputError  # noqa: E402
+from glowsim.sensor.reference import CONDITIONS, default_root, load_captures  # noqa: E402
+from glowsim.sensor.stats import DARK_LEVEL, centre_distance, luma  # noqa: E402
+
 #: The benchmark table's top: a rectangle at z = 0 of these half sizes (scenes/tabletop_backlit.xml,
-#: shape `table`, scale 0.6 x 0.4).
+#: shape `table`, scale 0.6 x 0.4; tests/sensor/test_dark_pixels_script.py reads it there).
 TABLE_HALF = (0.6, 0.4)
-#: Y below this is dark (the calibration's statistic, glowsim.sensor.stats).
-DARK_Y = 25.0
 BANDS = ((0.0, 0.5), (0.5, 0.7), (0.7, 0.85), (0.85, 1.01))
 
 
-def luma(rgb: np.ndarray) -> np.ndarray:
-    return rgb[..., :3].astype(np.float64) @ np.array([0.299, 0.587, 0.114])
-
-
-def radius_map(h: int, w: int) -> np.ndarray:
-    """Each pixel's distance from the frame centre over the half diagonal."""
-    yy, xx = np.mgrid[0:h, 0:w]
-    return np.hypot(xx - (w - 1) / 2, yy - (h - 1) / 2) / math.hypot((w - 1) / 2, (h - 1) / 2)
-
-
 def band_shares(dark_mean: np.ndarray) -> list[dict]:
-    """Per radial band: its mean dark fraction and its share of all the dark pixels."""
-    r = radius_map(*dark_mean.shape)
+    """Per radial band of `glowsim.sensor.stats.centre_distance`: its mean dark fraction and its
+    share of all the dark pixels."""
+    r = centre_distance(dark_mean.shape)
     total = float(dark_mean.sum()) or 1.0
     return [{"band": [lo, min(hi, 1.0)], "dark_fraction": float(dark_mean[(r >= lo) & (r < hi)].mean()),
              "share_of_dark": float(dark_mean[(r >= lo) & (r < hi)].sum() / total)} for lo, hi in BANDS]
@@ -62,7 +53,9 @@ def table_miss_mask(pose, width: int, height: int, fov_x_deg: float,
                     half: tuple[float, float] = TABLE_HALF) -> np.ndarray:
     """True where the pinhole ray of a pixel of `pose` does not land on the table top (z = 0,
     |x| < half[0], |y| < half[1]): it goes up, or lands beyond the table's edge."""
-    fx = width / (2.0 * math.tan(math.radians(fov_x_deg) / 2.0))
+    from glowsim.scene.views import Intrinsics
+
+    fx = Intrinsics(width, height, fov_x_deg).fx
     u, v = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
     # Mitsuba's camera frame (ViewPose.look_at_matrix): +x left, +y up, +z forward
     d_cam = np.stack([-(u - width / 2) / fx, -(v - height / 2) / fx, np.ones_like(u)], -1)
@@ -77,17 +70,16 @@ def table_miss_mask(pose, width: int, height: int, fov_x_deg: float,
 
 
 def real_dark(folder: Path) -> tuple[np.ndarray, list[float]]:
-    from PIL import Image
-
-    files = sorted(folder.glob("*.jpg"))
-    if not files:
+    try:
+        captures = load_captures(folder)
+    except SensorInputError:
         sys.exit(f"dark_pixels: no JPEG captures in {folder}; pass the auto captures' folder with --reference")
     acc, fr = None, []
-    for f in files:
-        d = luma(np.asarray(Image.open(f).convert("RGB"))) < DARK_Y
+    for img in captures:
+        d = luma(img) < DARK_LEVEL
         acc = d.astype(np.float64) if acc is None else acc + d
         fr.append(float(d.mean()))
-    return acc / len(files), fr
+    return acc / len(captures), fr
 
 
 def quartiles(x) -> list[float]:
@@ -111,15 +103,16 @@ def write_scaled_renders(src: Path, dst: Path, factor: float, fov_x_deg: float) 
         off = table_miss_mask(pose, img.shape[1], img.shape[0], fov_x_deg)
         img[off] *= factor
         write_exr(vd / "hdr.exr", img)
-        man["sha256"][f"{vd.name}/hdr.exr"] = hashlib.sha256((vd / "hdr.exr").read_bytes()).hexdigest()
+        man["sha256"][f"{vd.name}/hdr.exr"] = sha256_file(vd / "hdr.exr")
         fr.append(float(off.mean()))
-    (dst / "manifest.json").write_text(json.dumps(man, indent=2))
+    write_json_atomic(dst / "manifest.json", man)
     return fr
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--reference", type=Path, default=REFERENCE_AUTO, help="the real auto captures")
+    ap.add_argument("--reference", type=Path, default=default_root() / CONDITIONS["auto"],
+                    help="the real auto captures")
     ap.add_argument("--protocol", default="paper")
     ap.add_argument("--bench", type=Path, help="a bench run folder of the protocol: its images/auto frames")
     ap.add_argument("--map", type=Path, help="write the real dark map beside the simulated off-table map (PNG)")
@@ -168,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
                 sys.exit(f"dark_pixels: {f} missing; pass a bench run folder of --protocol {args.protocol} "
                          "that ran the auto strategy")
             y = luma(np.asarray(Image.open(f).convert("RGB")))
-            dark.append(float((y < DARK_Y).mean()))
+            dark.append(float((y < DARK_LEVEL).mean()))
             if m.mean() > 0.05:
                 off_y.append(float(np.median(y[m])))
                 on_y.append(float(np.median(y[~m])))
@@ -183,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         pair = np.concatenate([dark_mean, np.full((h, 8), 0.5), miss_mean], axis=1)
         Image.fromarray((np.clip(pair * 4, 0, 1) * 255).astype(np.uint8)).save(args.map)
     if args.json is not None:
-        args.json.write_text(json.dumps(out, indent=1))
+        write_json_atomic(args.json, out)
     return 0
 
 

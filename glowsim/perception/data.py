@@ -48,6 +48,9 @@ from glowsim.perception.dataset import write_index, write_png
 from glowsim.perception.detector import area_downscale
 from glowsim.rng import derive_seed, generator
 from glowsim.scene.classes import DEFAULT_CLASSES
+# the camera a data set was captured through, by the digest of its preset's constants (the config's
+# `camera_config`; weights entries and bench runs record the same digest)
+from glowsim.sensor.presets import preset_digest as camera_digest
 
 # (option, kind, sigma): "log" multiplies by exp(N(0, sigma)), "add" adds N(0, sigma) option units.
 PERTURBATIONS: tuple[tuple[str, str, float], ...] = (
@@ -77,14 +80,6 @@ METERING: tuple[str, ...] = ("frame", "objects")
 OBJECT_TARGET_RANGE = (70.0, 160.0)
 #: The EV steps object metering tries, relative to the converged exposure (2^k).
 OBJECT_EV_STEPS: tuple[float, ...] = tuple(k / 2 for k in range(-4, 15))
-
-
-def camera_digest(name: str) -> str:
-    """The digest of the sensor preset `name` (`glowsim.sensor.presets.preset_digest`), as the
-    data set's config records it."""
-    from glowsim.sensor.presets import preset_digest
-
-    return preset_digest(name)
 
 
 @dataclass(frozen=True)

@@ -43,7 +43,9 @@ def test_a_camera_looking_at_the_horizon_misses_the_table_above_it(mod):
 
 
 def test_band_shares_locate_dark_corners(mod):
-    r = mod.radius_map(48, 64)
+    from glowsim.sensor.stats import centre_distance
+
+    r = centre_distance((48, 64))
     dark = (r > 0.9).astype(float)
     bands = mod.band_shares(dark)
     assert [b["share_of_dark"] for b in bands][:3] == [0.0, 0.0, 0.0]
@@ -81,3 +83,17 @@ def test_bad_arguments_are_one_line_errors(mod, tmp_path):
         mod.main(["--floor-factor", "-1", "--write-renders", str(tmp_path / "x")])
     with pytest.raises(SystemExit, match="no JPEG captures"):
         mod.main(["--reference", str(tmp_path)])
+
+
+def test_the_table_the_mask_assumes_is_the_benchmark_scene_s(mod):
+    # TABLE_HALF is the half size of the `table` rectangle of the benchmark scene (a Mitsuba
+    # rectangle spans [-1, 1]^2 before its scale): a resized table makes the mask wrong
+    import xml.etree.ElementTree as ET
+
+    from glowsim.paths import REPO_ROOT
+
+    root = ET.parse(REPO_ROOT / "scenes" / "tabletop_backlit.xml").getroot()
+    table = next(s for s in root.iter("shape") if s.get("id") == "table")
+    scale = table.find("transform").find("scale")
+    assert (float(scale.get("x")), float(scale.get("y"))) == mod.TABLE_HALF
+    assert len(table.find("transform")) == 1        # scaled only: centred at the origin, at z = 0
