@@ -45,10 +45,11 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from glowsim.sensor.camera import Camera  # noqa: E402
+from glowsim.errors import UserError  # noqa: E402
 from glowsim.sensor.errors import SensorInputError  # noqa: E402
 from glowsim.sensor.optics import apply_psf, relative_illumination  # noqa: E402
 from glowsim.sensor.params import CameraParams  # noqa: E402
-from glowsim.sensor.presets import preset  # noqa: E402
+from glowsim.sensor.presets import parse_change, preset  # noqa: E402
 from glowsim.sensor.reference import CONDITIONS, default_root, load_captures  # noqa: E402
 from glowsim.sensor.stats import (HALO_RINGS_PX, image_stats, jpeg_round_trip,  # noqa: E402
                                   median_blown_axes, structure_stats, summarise,
@@ -77,6 +78,9 @@ VIGNETTING_BOUNDS = (0.0, 4.0)
 STRUCTURE = ("edges", "noise", "far_p50", "far_p90")
 BETAS = (1.75, 2.0, 2.25, 2.5)                             # glare tail exponents tried
 CORES = (3.0,)                                             # glare core radii tried (px at 640)
+# the optics constants a --no-fit measurement reads from the preset (what --sensor may change)
+NO_FIT_OPTICS = ("glare_fraction", "glare_exponent", "glare_core_px", "halo_fraction", "halo_px",
+                 "halo_exponent", "vignetting_exponent")
 ETA_MAX = 0.5   # glare fraction bound: beyond it the "image" is mostly halo (the fit drifts there)
 HALO_START = 0.15   # the wide halo's share where a fit with --halo starts it
 
@@ -686,6 +690,10 @@ def main() -> None:
     ap.add_argument("--apply", type=Path, default=None, metavar="RESULT",
                     help="fit nothing: measure the constants of an earlier result.json (its glare's "
                          "shape too) and, with --write-preset [--write-scene], write them")
+    ap.add_argument("--sensor", action="append", default=[], metavar="optics.FIELD=VALUE",
+                    help="with --no-fit: measure the preset with this optics constant changed, an "
+                         "ablation of the glare or the vignetting (repeatable; fields: "
+                         + ", ".join(NO_FIT_OPTICS) + "), e.g. optics.halo_exponent=8")
     ap.add_argument("--beta", type=float, nargs="+", default=None,
                     help=f"glare tail exponents to try (default: {BETAS})")
     ap.add_argument("--core-px", type=float, nargs="+", default=None,
@@ -703,6 +711,16 @@ def main() -> None:
         except (OSError, ValueError, KeyError, TypeError) as e:
             sys.exit(f"calibrate: --apply {args.apply}: not a calibrate.py result.json with its "
                      f"\"fitted\" constants ({e.__class__.__name__})")
+    if args.sensor and not args.no_fit:
+        sys.exit("calibrate: --sensor changes the preset that --no-fit measures; add --no-fit")
+    try:
+        changes = dict(parse_change(t) for t in args.sensor)
+    except UserError as exc:
+        sys.exit(f"calibrate: --sensor {exc}")
+    for key in changes:
+        if key.removeprefix("optics.") not in NO_FIT_OPTICS or not key.startswith("optics."):
+            sys.exit(f"calibrate: --sensor {key}: --no-fit measures only the glare and the vignetting; "
+                     f"change one of optics.{', optics.'.join(NO_FIT_OPTICS)}")
     if args.halo is not None and min(args.halo) <= 0:
         sys.exit(f"calibrate: --halo {args.halo[0]:g} {args.halo[1]:g}: the halo's radius and "
                  "exponent must both be positive (e.g. --halo 150 3)")
@@ -749,7 +767,7 @@ def main() -> None:
     if len(hdrs) < 20:
         print(f"calibrate: warning: {len(hdrs)} views; the medians need at least 20 to be stable")
 
-    d = preset("d435")
+    d = preset("d435").replace(**changes)     # --sensor: an ablation of the preset (--no-fit only)
     start = {"radiometric_constant": d.pixel.radiometric_constant,
              "glare_fraction": min(max(d.optics.glare_fraction, 0.02), ETA_MAX * 0.9),
              "gamma_reference": d.isp.gamma_reference, "lamp_radiance": lamp0,

@@ -119,19 +119,6 @@ def white_balances(text: str) -> dict[str, dict[str, int]]:
     return out
 
 
-def parse_sensor(text: str) -> tuple[str, object]:
-    key, _, value = text.partition("=")
-    if not value or "." not in key:
-        raise SystemExit(f"--sensor {text!r}: write SECTION.FIELD=VALUE, e.g. optics.glare=false")
-    low = value.strip().lower()
-    if low in ("true", "false", "on", "off"):
-        return key.strip(), low in ("true", "on")
-    try:
-        return key.strip(), float(value)
-    except ValueError:
-        raise SystemExit(f"--sensor {text!r}: {value!r} is not a number or true/false") from None
-
-
 def scene_with_defaults(scene: Path, changes: list[str], folder: Path) -> Path:
     """A copy of ``scene`` (under ``folder``, named by its content) whose ``<default>`` values
     ``NAME=VALUE`` are changed: an ablation of the scene's parameters without a second scene
@@ -195,7 +182,7 @@ def main() -> None:
     from glowsim.scene.load import read_spec
     from glowsim.sensor.camera import Camera
     from glowsim.sensor.params import CameraParams
-    from glowsim.sensor.presets import preset
+    from glowsim.sensor.presets import parse_change, preset
     from glowsim.errors import UserError
     from glowsim.perception.weights import load_flow
     from glowsim.strategies.objectives import OBJECTIVES, Perception
@@ -217,7 +204,7 @@ def main() -> None:
     config = preset(protocol.sensor.preset)
     if args.sensor:
         try:
-            config = config.replace(**dict(parse_sensor(t) for t in args.sensor))
+            config = config.replace(**dict(parse_change(t) for t in args.sensor))
         except UserError as exc:
             raise SystemExit(f"--sensor: {exc}") from None
     cam = Camera(config)

@@ -1,6 +1,7 @@
 """Speed of the perception inner loop at batch 1 on CPU threads (default 2).
 
     python benchmarks/perf/perception_speed.py [--repeats 200] [--threads 2] [--json out.json]
+    python benchmarks/perf/perception_speed.py --detector out/models_640/detector.pt   # another working size
 
 Measures, per input size (the benchmark's 640×480 captures, and the 320×240 working size):
   detect      uint8 image → boxes (forward, decode, class-aware NMS)
@@ -9,7 +10,8 @@ Measures, per input size (the benchmark's 640×480 captures, and the 320×240 wo
   analyse     detect + gradient image + ROI objective in one forward and one backward pass
 Each figure is the median over `--repeats` timed calls after 10 warm-up calls. The shipped weights
 are used when present (speed does not depend on the weight values, but the number of boxes NMS
-sees does); otherwise freshly initialised models.
+sees does); otherwise freshly initialised models. `--detector PATH` times those detector weights
+instead (e.g. one trained with `--input-size 640x480`), with the shipped flow.
 """
 from __future__ import annotations
 
@@ -37,12 +39,16 @@ def _timeit(fn, repeats: int) -> dict[str, float]:
             "p90_ms": ts[(9 * len(ts)) // 10] * 1e3, "per_s": 1.0 / med}
 
 
-def _models():
+def _models(detector: Path | None):
     from glowsim.errors import UserError
     from glowsim.perception.detector import CenterNetDetector
     from glowsim.perception.flow import FeatureFlow
     from glowsim.perception.weights import load_detector, load_flow
 
+    if detector is not None:
+        det = load_detector(detector)
+        w, h = det.config.input_size
+        return det, load_flow(), f"detector {detector} (working size {w}x{h}), shipped flow"
     try:
         return load_detector(), load_flow(), "shipped weights"
     except UserError:
@@ -55,11 +61,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=200)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--detector", type=Path, default=None, help="detector weights to time (default: shipped)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     from glowsim.perception.gradient import analyse, gradient_image
 
-    det, flow, source = _models()
+    det, flow, source = _models(args.detector)
     gen = torch.Generator().manual_seed(0)
     rows = []
     for w, h in ((640, 480), (320, 240)):

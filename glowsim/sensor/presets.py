@@ -72,6 +72,23 @@ class SensorConfig:
         return dataclasses.asdict(self)
 
 
+def parse_change(text: str) -> tuple[str, Any]:
+    """``SECTION.FIELD=VALUE`` (a command line's change of one sensor constant, for
+    `SensorConfig.replace`) as ``(key, value)``: true/false/on/off as a bool, anything else as a
+    float. A malformed change is a `SensorInputError` that says how to write it."""
+    key, _, value = text.partition("=")
+    if not value.strip() or "." not in key:
+        raise SensorInputError(f"{text!r} is not a sensor change", "write SECTION.FIELD=VALUE, e.g. optics.glare=false")
+    low = value.strip().lower()
+    if low in ("true", "false", "on", "off"):
+        return key.strip(), low in ("true", "on")
+    try:
+        return key.strip(), float(value)
+    except ValueError:
+        raise SensorInputError(f"{text!r}: {value.strip()!r} is not a number or true/false",
+                               "write e.g. optics.halo_exponent=8") from None
+
+
 def _d435() -> SensorConfig:
     return SensorConfig(
         name="d435",

@@ -75,6 +75,9 @@ def test_the_wide_halo_mixes_in_only_with_its_share(cal):
     (["--colour-only"], r"^calibrate: --colour-only needs --start-from FILE --start-all"),
     (["--hold-camera", "--beta", "2"], r"^calibrate: --hold-camera holds the glare and the vignetting"),
     (["--apply", "earlier.json", "--no-fit"], r"^calibrate: --apply measures an earlier result's constants"),
+    (["--sensor", "optics.halo_exponent=8"], r"^calibrate: --sensor changes the preset that --no-fit measures"),
+    (["--no-fit", "--sensor", "pixel.read_noise=false"], r"^calibrate: --sensor pixel.read_noise: --no-fit measures only"),
+    (["--no-fit", "--sensor", "optics.halo_exponent"], r"^calibrate: --sensor 'optics.halo_exponent' is not a sensor change"),
 ])
 def test_a_bad_option_is_one_line_and_writes_nothing(cal, tmp_path, monkeypatch, args, message):
     """A bad --halo shape, or --colour-only without its constants: one line, nothing written."""
@@ -362,3 +365,24 @@ def test_apply_refuses_a_file_that_is_not_a_result_in_one_line(cal, tmp_path, mo
     with pytest.raises(SystemExit, match=message):
         cal.main()
     assert not out.exists()
+
+
+def test_no_fit_measures_the_preset_with_a_sensor_change(cal, tmp_path, monkeypatch):
+    """--no-fit --sensor optics.FIELD=VALUE: the measurement is of the changed preset (an ablation of
+    the glare), recorded in the result; without the haze the stand-in's frame is darker."""
+    if not cal.REFERENCE.exists():
+        pytest.skip("the reference captures (../shared/reference) are not on this machine")
+    import json
+
+    def run(name, *changes):
+        monkeypatch.setattr("sys.argv", ["calibrate.py", "--synthetic", "1", "--no-fit", *changes,
+                                         "--out", str(tmp_path / f"{name}.json"),
+                                         "--figure", str(tmp_path / f"{name}.png")])
+        cal.main()
+        return json.loads((tmp_path / f"{name}.json").read_text())
+
+    plain = run("plain")
+    changed = run("nohaze", "--sensor", "optics.halo_fraction=0")
+    assert plain["fitted"]["halo_fraction"] == cal.preset("d435").optics.halo_fraction > 0
+    assert changed["fitted"]["halo_fraction"] == 0.0
+    assert changed["simulated"]["mean_y"] < plain["simulated"]["mean_y"]

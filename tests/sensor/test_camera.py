@@ -82,6 +82,29 @@ def test_ideal_has_no_noise_and_presets_switch_stages(ideal, d435, scene_hdr):
         preset("d435").replace(**{"pixel.iso": 3})
 
 
+@pytest.mark.parametrize("text, expected", [
+    ("optics.glare=false", ("optics.glare", False)), ("pixel.shot_noise=ON", ("pixel.shot_noise", True)),
+    (" optics.halo_exponent = 8 ", ("optics.halo_exponent", 8.0)),
+])
+def test_a_command_line_sensor_change_parses_to_a_replace_key(text, expected):
+    from glowsim.sensor.presets import parse_change
+
+    assert parse_change(text) == expected
+    key, value = parse_change(text)
+    assert getattr(getattr(preset("d435").replace(**{key: value}), key.split(".")[0]), key.split(".")[1]) == value
+
+
+@pytest.mark.parametrize("text, message", [
+    ("optics.glare", "is not a sensor change"), ("glare=1", "is not a sensor change"),
+    ("optics.halo_px=wide", "'wide' is not a number or true/false"), ("optics.halo_px=", "is not a sensor change"),
+])
+def test_a_malformed_sensor_change_says_how_to_write_it(text, message):
+    from glowsim.sensor.presets import parse_change
+
+    with pytest.raises(SensorInputError, match=message):
+        parse_change(text)
+
+
 def test_glare_spreads_the_lamp_into_the_dark(sat_radiance):
     hdr = np.zeros((64, 64, 3), np.float32)
     d = Camera("d435")
