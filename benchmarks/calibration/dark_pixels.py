@@ -12,7 +12,10 @@ of their pixels darker than Y = 25, the simulated auto frames almost none. This 
 3. with `--floor-factor F --write-renders DIR`, a copy of the protocol's renders with those
    pixels' radiance scaled by F (an image-space ablation: a floor and room beyond the table of F
    times their light; the camera's glare is applied afterwards, on the copy), to measure with
-   `calibrate.py --render DIR --no-fit`.
+   `calibrate.py --render DIR --no-fit`;
+4. with `--bench`, how the light falls off from the lamp in the real and the simulated frames of
+   both conditions: luma quantiles and the dark fraction by distance from the blown-out region
+   (`lamp_distance_quantiles`), the simulated frames JPEG-95 encoded as the captures were.
 
     python benchmarks/calibration/dark_pixels.py --bench out/bench_paper_h2_s2024 --map out/dark_pixels.png --json out/dark_pixels.json
     python benchmarks/calibration/dark_pixels.py --floor-factor 0 --write-renders out/floor_000
@@ -32,12 +35,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from glowsim.io import sha256_file, write_json_atomic  # noqa: E402
 from glowsim.sensor.errors import SensorInputError  # noqa: E402
 from glowsim.sensor.reference import CONDITIONS, default_root, load_captures  # noqa: E402
-from glowsim.sensor.stats import DARK_LEVEL, centre_distance, luma  # noqa: E402
+from glowsim.sensor.stats import (DARK_LEVEL, centre_distance, distance_from_blown,  # noqa: E402
+                                  jpeg_round_trip, luma)
 
 #: The benchmark table's top: a rectangle at z = 0 of these half sizes (scenes/tabletop_backlit.xml,
 #: shape `table`, scale 0.6 x 0.4; tests/sensor/test_dark_pixels_script.py reads it there).
 TABLE_HALF = (0.6, 0.4)
 BANDS = ((0.0, 0.5), (0.5, 0.7), (0.7, 0.85), (0.85, 1.01))
+#: Bands of distance from the blown-out region (px at 640 wide) for `lamp_distance_quantiles`.
+LAMP_BANDS_PX = ((80.0, 160.0), (160.0, 240.0), (240.0, 320.0), (320.0, 1e4))
+LUMA_QUANTILES = (10, 25, 50, 75, 90)
 
 
 def band_shares(dark_mean: np.ndarray) -> list[dict]:
@@ -47,6 +54,29 @@ def band_shares(dark_mean: np.ndarray) -> list[dict]:
     total = float(dark_mean.sum()) or 1.0
     return [{"band": [lo, min(hi, 1.0)], "dark_fraction": float(dark_mean[(r >= lo) & (r < hi)].mean()),
              "share_of_dark": float(dark_mean[(r >= lo) & (r < hi)].sum() / total)} for lo, hi in BANDS]
+
+
+def lamp_distance_quantiles(images, bands=LAMP_BANDS_PX, quantiles=LUMA_QUANTILES) -> list[dict]:
+    """Per band of distance from the blown-out region (`glowsim.sensor.stats.distance_from_blown`;
+    frames without one are left out): the luma quantiles of its pixels pooled over the frames, and
+    its dark fraction (Y < DARK_LEVEL). How the light falls off from the lamp, and how wide the
+    spread is at each distance: a veil or an even light lifts the low quantiles, darker surfaces
+    pull them down."""
+    pools: list[list[np.ndarray]] = [[] for _ in bands]
+    for img in images:
+        dist = distance_from_blown(img)
+        if dist is None:
+            continue
+        y = luma(img)
+        for k, (lo, hi) in enumerate(bands):
+            pools[k].append(y[(dist > lo) & (dist <= hi)])
+    out = []
+    for (lo, hi), pool in zip(bands, pools):
+        v = np.concatenate(pool) if pool else np.zeros(0)
+        out.append({"band_px": [lo, hi], "pixels": int(v.size),
+                    "luma_quantiles": {str(q): float(np.percentile(v, q)) for q in quantiles} if v.size else None,
+                    "dark_fraction": float((v < DARK_LEVEL).mean()) if v.size else None})
+    return out
 
 
 def table_miss_mask(pose, width: int, height: int, fov_x_deg: float,
@@ -169,6 +199,16 @@ def main(argv: list[str] | None = None) -> int:
                                  "views_with_5pct_off_table": len(off_y),
                                  "off_table_median_y": float(np.median(off_y)) if off_y else None,
                                  "on_table_median_y": float(np.median(on_y)) if on_y else None}
+        # the fall-off from the lamp, real against simulated (JPEG-95 as the captures), both conditions
+        out["by_lamp_distance"] = {}
+        for cond in ("default", "auto"):
+            frames = [args.bench / "images" / cond / f"view_{i:03d}.png" for i in range(len(masks))]
+            if not all(f.is_file() for f in frames):
+                continue
+            real = load_captures(args.reference.parent / CONDITIONS[cond])   # beside --reference
+            sim = (jpeg_round_trip(np.asarray(Image.open(f).convert("RGB"))) for f in frames)
+            out["by_lamp_distance"][cond] = {"real": lamp_distance_quantiles(real),
+                                             "simulated": lamp_distance_quantiles(sim)}
     print(json.dumps(out, indent=1))
     if args.map is not None:
         from PIL import Image

@@ -53,6 +53,28 @@ def test_band_shares_locate_dark_corners(mod):
     assert sum(b["share_of_dark"] for b in bands) == pytest.approx(1.0)
 
 
+def test_lamp_distance_quantiles_follow_the_fall_off_from_the_blown_out_region(mod):
+    """A blown-out square at the left edge and a grey level that steps down with the distance from
+    it: each band's quantiles are its own level, its dark fraction whether that level is dark;
+    a frame without a blown-out region is left out."""
+    from glowsim.sensor.stats import distance_from_blown
+
+    img = np.zeros((480, 640, 3), np.uint8)
+    img[200:280, :20] = 255
+    dist = distance_from_blown(img)
+    levels = ((80, 160, 120), (160, 240, 60), (240, 320, 30), (320, 1e4, 10))
+    for lo, hi, v in levels:
+        img[(dist > lo) & (dist <= hi)] = v
+    none = np.full((480, 640, 3), 40, np.uint8)                     # no lamp: not counted
+    bands = mod.lamp_distance_quantiles([img, none])
+    assert [b["band_px"] for b in bands] == [[lo, hi] for lo, hi, _ in levels]
+    for b, (_, _, v) in zip(bands, levels):
+        assert list(b["luma_quantiles"].values()) == pytest.approx([v] * 5, abs=0.5)
+        assert b["dark_fraction"] == (1.0 if v < 25 else 0.0)
+    assert bands[0]["pixels"] == int(((dist > 80) & (dist <= 160)).sum())
+    assert mod.lamp_distance_quantiles([none])[0]["luma_quantiles"] is None
+
+
 def test_scaled_renders_change_only_the_off_table_pixels_of_a_copy(mod, tmp_path):
     from glowsim.imageio import read_exr, write_exr
 
