@@ -45,7 +45,6 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from glowsim.sensor.camera import Camera  # noqa: E402
-from glowsim.errors import UserError  # noqa: E402
 from glowsim.sensor.errors import SensorInputError  # noqa: E402
 from glowsim.sensor.optics import apply_psf, relative_illumination  # noqa: E402
 from glowsim.sensor.params import CameraParams  # noqa: E402
@@ -715,10 +714,10 @@ def main() -> None:
         sys.exit("calibrate: --sensor changes the preset that --no-fit measures; add --no-fit")
     try:
         changes = dict(parse_change(t) for t in args.sensor)
-    except UserError as exc:
+    except SensorInputError as exc:
         sys.exit(f"calibrate: --sensor {exc}")
     for key in changes:
-        if key.removeprefix("optics.") not in NO_FIT_OPTICS or not key.startswith("optics."):
+        if key not in {f"optics.{name}" for name in NO_FIT_OPTICS}:
             sys.exit(f"calibrate: --sensor {key}: --no-fit measures only the glare and the vignetting; "
                      f"change one of optics.{', optics.'.join(NO_FIT_OPTICS)}")
     if args.halo is not None and min(args.halo) <= 0:

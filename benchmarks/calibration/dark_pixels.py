@@ -99,11 +99,16 @@ def table_miss_mask(pose, width: int, height: int, fov_x_deg: float,
     return ~on
 
 
-def real_dark(folder: Path) -> tuple[np.ndarray, list[float]]:
+def read_real(folder: Path, what: str) -> list[np.ndarray]:
+    """The JPEG captures in `folder`; a one-line exit that names the folder when there are none."""
     try:
-        captures = load_captures(folder)
+        return load_captures(folder)
     except SensorInputError:
-        sys.exit(f"dark_pixels: no JPEG captures in {folder}; pass the auto captures' folder with --reference")
+        sys.exit(f"dark_pixels: no JPEG captures in {folder}; {what}")
+
+
+def real_dark(captures: list[np.ndarray]) -> tuple[np.ndarray, list[float]]:
+    """The mean dark map of the captures and each one's dark fraction."""
     acc, fr = None, []
     for img in captures:
         d = luma(img) < DARK_LEVEL
@@ -171,7 +176,8 @@ def main(argv: list[str] | None = None) -> int:
               f"(off-table fraction median {np.median(fr):.3f})")
         return 0
 
-    dark_mean, real_fr = real_dark(args.reference)
+    real_auto = read_real(args.reference, "pass the auto captures' folder with --reference")
+    dark_mean, real_fr = real_dark(real_auto)
     poses = protocol_poses(proto)
     masks = [table_miss_mask(p, w, h, D435_FOV_X_DEG) for p in poses]
     miss_mean = np.mean(masks, axis=0)
@@ -205,7 +211,9 @@ def main(argv: list[str] | None = None) -> int:
             frames = [args.bench / "images" / cond / f"view_{i:03d}.png" for i in range(len(masks))]
             if not all(f.is_file() for f in frames):
                 continue
-            real = load_captures(args.reference.parent / CONDITIONS[cond])   # beside --reference
+            real = (real_auto if cond == "auto" else      # the default captures sit beside --reference
+                    read_real(args.reference.parent / CONDITIONS[cond],
+                              "put the default captures' folder beside --reference's"))
             sim = (jpeg_round_trip(np.asarray(Image.open(f).convert("RGB"))) for f in frames)
             out["by_lamp_distance"][cond] = {"real": lamp_distance_quantiles(real),
                                              "simulated": lamp_distance_quantiles(sim)}

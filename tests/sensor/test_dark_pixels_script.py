@@ -119,3 +119,29 @@ def test_the_table_the_mask_assumes_is_the_benchmark_scene_s(mod):
     scale = table.find("transform").find("scale")
     assert (float(scale.get("x")), float(scale.get("y"))) == mod.TABLE_HALF
     assert len(table.find("transform")) == 1        # scaled only: centred at the origin, at z = 0
+
+
+def test_by_lamp_distance_uses_the_reference_and_names_a_missing_default_folder(mod, tmp_path, capsys):
+    """--bench: the auto row's real frames are --reference's own captures; without the default
+    captures beside them, a one-line exit that names the folder, and no JSON written."""
+    from PIL import Image
+
+    frame = np.full((480, 640, 3), 30, np.uint8)
+    frame[200:280, 300:340] = 255                                    # a lamp: a blown-out region
+    auto = tmp_path / "ref" / "my_auto"                              # not the default name
+    auto.mkdir(parents=True)
+    Image.fromarray(frame).save(auto / "a.jpg", quality=95)
+    bench = tmp_path / "bench"
+    for cond in ("default", "auto"):
+        (bench / "images" / cond).mkdir(parents=True)
+        for i in range(83):
+            Image.fromarray(frame).save(bench / "images" / cond / f"view_{i:03d}.png")
+    args = ["--reference", str(auto), "--bench", str(bench), "--json", str(tmp_path / "d.json")]
+    with pytest.raises(SystemExit, match=r"no JPEG captures in .*default_options; put the default"):
+        mod.main(args)
+    assert not (tmp_path / "d.json").exists()
+    (tmp_path / "ref" / "default_options").mkdir()
+    Image.fromarray(frame).save(tmp_path / "ref" / "default_options" / "d.jpg", quality=95)
+    assert mod.main(args) == 0
+    out = json.loads((tmp_path / "d.json").read_text())["by_lamp_distance"]
+    assert out["auto"]["real"][0]["pixels"] == out["auto"]["simulated"][0]["pixels"] // 83 > 0
