@@ -68,3 +68,37 @@ def read_capture(path: str | os.PathLike) -> np.ndarray:
 
     with Image.open(path) as im:
         return np.asarray(im.convert("RGB"))
+
+
+#: Two captures of different conditions are of one pose when taken at most this far apart (s): the
+#: arm held each pose while the camera switched its auto modes on (the pairs lie 1.4 s apart).
+PAIR_WINDOW_S = 5.0
+
+
+def capture_time(path: str | os.PathLike) -> float:
+    """A capture's time stamp (POSIX seconds) from its file name, ``YYYY-MM-DD_HH_MM_SS.ffffff.jpg``
+    (the colons of the original names replaced by underscores); a `SensorInputError` naming the
+    file when it does not have that form."""
+    from datetime import datetime, timezone
+
+    stem = Path(path).name.removesuffix(".jpg")
+    try:
+        return datetime.strptime(stem, "%Y-%m-%d_%H_%M_%S.%f").replace(tzinfo=timezone.utc).timestamp()
+    except ValueError:
+        raise SensorInputError(f"{path}: not a capture's time-stamped name",
+                               "name captures YYYY-MM-DD_HH_MM_SS.ffffff.jpg, as in d435-backlit") from None
+
+
+def paired_files(first: str | os.PathLike = "default", second: str | os.PathLike = "auto",
+                 root: str | os.PathLike | None = None, window_s: float = PAIR_WINDOW_S
+                 ) -> list[tuple[Path, Path]]:
+    """The captures of two conditions (or folders) taken at one pose: each file of ``first`` with the
+    file of ``second`` nearest in time, where that is within ``window_s``; in ``first``'s order."""
+    a, b = capture_files(first, root), capture_files(second, root)
+    tb = np.array([capture_time(p) for p in b])
+    out = []
+    for p in a:
+        j = int(np.argmin(np.abs(tb - capture_time(p))))
+        if abs(tb[j] - capture_time(p)) <= window_s:
+            out.append((p, b[j]))
+    return out

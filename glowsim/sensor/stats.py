@@ -363,3 +363,54 @@ __all__ = ["CLIP_LEVEL", "DARK_LEVEL", "HALO_RINGS_PX", "OUTER_RADIUS", "RADIUS_
            "summarise_halo", "blown_out", "StructureStats", "structure_stats", "blurred_gradient",
            "edge_fraction", "flat_noise", "far_percentiles", "lamp_offset", "summarise_structure",
            "jpeg_round_trip", "JPEG_QUALITY"]
+
+
+#: `exposure_transfer`: bins of the first frame's luma (blurred), the reference bin its ratios are
+#: relative to, and the fewest pixels a frame needs in a bin (in the reference bin) to count.
+TRANSFER_BINS = (8.0, 12.0, 16.0, 20.0, 25.0, 32.0, 40.0, 50.0, 64.0, 80.0, 100.0, 128.0)
+TRANSFER_MID = (40.0, 80.0)
+TRANSFER_MIN_PIXELS = (200, 500)
+
+
+def exposure_transfer(pairs: Iterable[tuple[np.ndarray, np.ndarray]],
+                      bins: Sequence[float] = TRANSFER_BINS, mid: tuple[float, float] = TRANSFER_MID
+                      ) -> dict:
+    """How a camera's code values move between two captures of one view at different options (the
+    default options and the converged auto modes): per pair, the luma of each frame blurred with σ
+    `EDGE_SIGMA_PX` (noise and JPEG blocks out), pixels within `NEAR_LAMP_PX` of either frame's
+    blown-out region left out; the ratio Y₂ / Y₁ pixel by pixel, its median over the pixels with
+    Y₁ in `mid` (``mid_ratio``: how far the second condition brightened the frame), and per bin of
+    Y₁ the median ratio over ``mid_ratio`` (``relative_ratio``). Over the pairs: the quartiles of
+    ``mid_ratio`` and the median of each bin's relative ratio (None where no pair has enough pixels
+    there). A tone curve code ∝ x^p moves every level by the same factor (the relative ratios all
+    1); a toe that is linear near black moves the dark levels further (ratios above 1 in the dark
+    bins), a shoulder or a clip compresses the bright ones (below 1)."""
+    from scipy.ndimage import gaussian_filter
+
+    lo_n, mid_n = TRANSFER_MIN_PIXELS
+    per_bin: list[list[float]] = [[] for _ in range(len(bins) - 1)]
+    mids: list[float] = []
+    n = 0
+    for first, second in pairs:
+        n += 1
+        y1, y2 = (gaussian_filter(luma(x), EDGE_SIGMA_PX) for x in (first, second))
+        keep = np.ones(y1.shape, bool)
+        for x in (first, second):
+            dist = distance_from_blown(x)
+            if dist is not None:
+                keep &= dist > NEAR_LAMP_PX
+        ratio = y2 / np.maximum(y1, 1.0)
+        in_mid = keep & (y1 >= mid[0]) & (y1 < mid[1])
+        if int(in_mid.sum()) < mid_n:
+            continue
+        r0 = float(np.median(ratio[in_mid]))
+        mids.append(r0)
+        for k in range(len(bins) - 1):
+            m = keep & (y1 >= bins[k]) & (y1 < bins[k + 1])
+            if int(m.sum()) >= lo_n:
+                per_bin[k].append(float(np.median(ratio[m])) / r0)
+    return {"bins": [[float(bins[k]), float(bins[k + 1])] for k in range(len(bins) - 1)],
+            "relative_ratio": [float(np.median(v)) if v else None for v in per_bin],
+            "pairs_per_bin": [len(v) for v in per_bin],
+            "mid_ratio_quartiles": [float(q) for q in np.percentile(mids, [25, 50, 75])] if mids else None,
+            "pairs": n, "pairs_used": len(mids)}

@@ -1,0 +1,142 @@
+"""The benchmark scene's light, re-mixed with the camera held: can the lamp's, the room's and the
+floor's shares of it meet every calibration bar at once?
+
+A render is linear in its emitters and, for the pixels that see it, in the floor's reflectance:
+with the `paper` views rendered once with the lamp on (the bench's renders) and once with it off
+(`--work`, rendered if missing), each view splits into four parts, the lamp's light and the
+room's, on the table and beyond it (the rays that miss the benchmark table's top,
+`dark_pixels.table_miss_mask`: the floor and the room). A point LAMP,ROOM,FLOOR multiplies the
+lamp's radiance, the room's (the ceiling patch) and the light of the pixels beyond the table (the
+floor's reflectance, for what the camera sees of it) by those factors; 1,1,1 is the scene as it
+ships. Every point is captured through the `d435` preset as it ships (its glare, vignetting and
+tone curve held: the data set and the detector trained through it stay valid) at the default
+options and after the auto modes converge, and measured as `calibrate.py` measures (JPEG-95
+encoded), with the luma quantiles beyond 320 px from the lamp (`dark_pixels.lamp_distance_quantiles`).
+
+    python benchmarks/calibration/room_light_scan.py --point 1,1,1 --point 1.1,0.7,0 --json out/room_light_scan.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import calibrate as cal  # noqa: E402
+import dark_pixels as dp  # noqa: E402
+from glowsim.io import write_json_atomic  # noqa: E402
+from glowsim.sensor.presets import preset  # noqa: E402
+from glowsim.sensor.stats import jpeg_round_trip  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+#: The statistics the scan prints for each condition (calibrate.py's names).
+SHOWN = ("mean_y", "frac_clipped", "frac_dark", "frac_dark_outer", "edges", "far_p50", "far_p90")
+
+
+def parse_point(text: str) -> tuple[float, float, float]:
+    """``LAMP,ROOM,FLOOR`` as three factors ≥ 0; a one-line exit otherwise."""
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 3 or min(vals) < 0:
+        sys.exit(f"room_light_scan: --point {text!r}: write three factors ≥ 0, LAMP,ROOM,FLOOR (e.g. 1,1,1)")
+    return vals
+
+
+def split_parts(views: int, work: Path):
+    """The first `views` `paper` views split into (on the table, beyond it), each a calibrate.View
+    of the lamp's and the room's light; the lamp's unit radiance."""
+    from glowsim.scene.views import D435_FOV_X_DEG, ViewPose
+
+    lit = cal.protocol_renders("paper")
+    dark = cal.paper_view_renders(cal.SCENE, work, views, {"lamp_radiance": 0})
+    hdrs, metas = cal.load_hdrs(lit, views)
+    ambs, _ = cal.load_hdrs(dark, views)
+    lamp0 = cal.lamp_scale(str(metas[0].get("params", {}).get("lamp_radiance",
+                                                               cal.scene_lamp_radiance(cal.SCENE))))
+    focal = cal.focal_lengths(metas, hdrs)
+    masks = [dp.table_miss_mask(ViewPose.from_dict(json.loads((vd / "meta.json").read_text())["pose"]),
+                                h.shape[1], h.shape[0], D435_FOV_X_DEG)
+             for vd, h in zip(sorted(lit.glob("view_*"))[:views], hdrs)]
+    d = preset("d435").optics
+    halo = (d.halo_px, d.halo_exponent) if d.halo_fraction else None
+
+    def part(beyond: bool):
+        sel = [(m == beyond)[..., None] for m in masks]
+        return cal.split_views([x * s for x, s in zip(hdrs, sel)], [x * s for x, s in zip(ambs, sel)],
+                               lamp0, focal, d.glare_exponent, d.glare_core_px, halo)
+
+    return part(False), part(True), lamp0, float(np.median([m.mean() for m in masks]))
+
+
+def mixed(on, off, floor: float):
+    """Each view with the light beyond the table times `floor` (convolutions are linear)."""
+    def add(a, b):
+        return None if a is None else a + floor * b
+    return [cal.View(add(a.core_a, b.core_a), add(a.tail_a, b.tail_a), add(a.core_b, b.core_b),
+                     add(a.tail_b, b.tail_b), a.focal_px, add(a.halo_a, b.halo_a), add(a.halo_b, b.halo_b))
+            for a, b in zip(on, off)]
+
+
+def beyond_quantiles(images) -> list[float]:
+    """Luma p10 / p50 / p90 of the pixels more than 320 px from the blown-out region."""
+    q = dp.lamp_distance_quantiles(images, bands=(dp.LAMP_BANDS_PX[-1],), quantiles=(10, 50, 90))[0]
+    return [q["luma_quantiles"][k] for k in ("10", "50", "90")] if q["luma_quantiles"] else [float("nan")] * 3
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--point", action="append", default=[], metavar="LAMP,ROOM,FLOOR",
+                    help="factors on the lamp's, the room's and the floor's light (repeatable)")
+    ap.add_argument("--views", type=int, default=83, help="`paper` views (default: all 83)")
+    ap.add_argument("--work", type=Path, default=REPO / "out" / "paper_ambient",
+                    help="the views rendered with the lamp off (rendered here if missing)")
+    ap.add_argument("--reference", type=Path, default=cal.REFERENCE)
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args(argv)
+    points = [parse_point(p) for p in args.point] or [(1.0, 1.0, 1.0)]
+    if args.views < 1:
+        sys.exit(f"room_light_scan: --views {args.views}: give at least 1 view")
+    real, real_auto = cal.reference_images(args.reference), cal.reference_images(args.reference.parent / cal.AUTO_REFERENCE.name)
+    ref, ref_auto = cal.measure(real), cal.measure(real_auto)
+    t0 = time.perf_counter()
+    on, off, lamp0, beyond_share = split_parts(args.views, args.work)
+    d = preset("d435").optics
+    base = dict(cal.preset_constants(lamp0), glare_fraction=d.glare_fraction, halo_fraction=d.halo_fraction,
+                glare_tint=tuple(d.glare_tint))
+    rows = [{"point": "real", "default": {k: ref[k] for k in SHOWN}, "auto": {k: ref_auto[k] for k in SHOWN},
+             "beyond_320px": [beyond_quantiles(real), beyond_quantiles(real_auto)]}]
+    for lamp, room, floor in points:
+        c = dict(base, lamp_radiance=lamp0 * lamp, ambient_scale=room)
+        views = mixed(on, off, floor)
+        imgs, auto_imgs = cal.simulate(views, c), cal.simulate(views, c, auto=True)
+        sim, sim_auto = cal.measure(imgs, jpeg=True), cal.measure(auto_imgs, jpeg=True)
+        bars = [r for r in cal.comparison(ref, sim, ref_auto, sim_auto) if r["bar"]]
+        rows.append({"point": [lamp, room, floor], "default": {k: sim[k] for k in SHOWN},
+                     "auto": {k: sim_auto[k] for k in SHOWN},
+                     "beyond_320px": [beyond_quantiles([jpeg_round_trip(x) for x in imgs]),
+                                      beyond_quantiles([jpeg_round_trip(x) for x in auto_imgs])],
+                     "missed": [f"{r['condition']} {r['statistic']}" for r in bars if not r["ok"]]})
+        print(json.dumps(rows[-1]), flush=True)
+    print("| lamp, room, floor | condition | " + " | ".join(SHOWN) + " | p10 / p50 / p90 beyond 320 px | bars missed |")
+    print("|---|---|" + "---|" * (len(SHOWN) + 2))
+    for r in rows:
+        for k, cond in enumerate(("default", "auto")):
+            name = r["point"] if isinstance(r["point"], str) else ", ".join(f"{v:g}" for v in r["point"])
+            missed = "" if "missed" not in r else ", ".join(m for m in r["missed"] if m.startswith(cond)) or "none"
+            print(f"| {name} | {cond} | " + " | ".join(f"{r[cond][s]:.3g}" for s in SHOWN)
+                  + " | " + " / ".join(f"{v:.0f}" for v in r["beyond_320px"][k]) + f" | {missed} |")
+    print(f"({args.views} views, {beyond_share:.3f} of the median view beyond the table; {time.perf_counter() - t0:.0f} s)")
+    if args.json:
+        write_json_atomic(args.json, {"views": args.views, "rows": rows})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""benchmarks/calibration/room_light_scan.py: its points, the linear re-mix of a view's light
+beyond the table, and the quantiles it reports."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+
+@pytest.fixture()
+def mod(repo_script):
+    return repo_script("benchmarks/calibration/room_light_scan.py")
+
+
+def test_points_are_three_non_negative_factors(mod):
+    assert mod.parse_point("1.1,0.7,0") == (1.1, 0.7, 0.0)
+    for bad in ("1,1", "1,a,1", "1,-1,1"):
+        with pytest.raises(SystemExit) as e:
+            mod.parse_point(bad)
+        assert "LAMP,ROOM,FLOOR" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_the_floor_factor_scales_only_the_light_beyond_the_table(mod):
+    cal = mod.cal
+    t = lambda v: torch.full((3, 4, 4), float(v))   # noqa: E731
+    on = [cal.View(t(1), t(2), t(3), t(4), 500.0, t(5), t(6))]
+    off = [cal.View(t(10), t(20), t(30), t(40), 500.0, t(50), t(60))]
+    for f in (0.0, 0.5, 1.0):
+        v = mod.mixed(on, off, f)[0]
+        assert float(v.core_a[0, 0, 0]) == pytest.approx(1 + 10 * f)
+        assert float(v.tail_b[0, 0, 0]) == pytest.approx(4 + 40 * f)
+        assert float(v.halo_b[0, 0, 0]) == pytest.approx(6 + 60 * f)
+        assert v.focal_px == 500.0
+    no_halo = [cal.View(t(1), t(2), t(3), t(4), None)]
+    assert mod.mixed(no_halo, no_halo, 0.5)[0].halo_a is None
+
+
+def test_beyond_quantiles_reads_the_far_band(mod):
+    img = np.full((480, 640, 3), 30, np.uint8)
+    img[:40, :40] = 255                               # the lamp in a corner
+    img[300:, 400:] = 10                              # a dark patch far from it (a fifth of the band)
+    p10, p50, p90 = mod.beyond_quantiles([img])
+    assert p10 == 10 and p50 == 30 and p90 == 30
+    assert all(np.isnan(mod.beyond_quantiles([np.full((48, 64, 3), 30, np.uint8)])))
