@@ -20,7 +20,7 @@ axes. The real housing, past the emitter's ends, is seen unsaturated in the capt
 `--housing R` renders the same views again with the housing's diffuse reflectance R (the scene's
 is 0.8), `--diffuser-cm W` with the diffuser stretched across the lamp to W cm (the scene's is
 5.5; the real blown-out oval spans the housing's width), either or both (an ablation scene written
-beside the benchmark scene, removed afterwards; `--work DIR` keeps its renders), and sets the
+into the work folder, removed afterwards; `--work DIR` keeps its renders), and sets the
 variant's split and its default and auto statistics beside the shipped scene's. An ablation, not a fit: nothing here changes the scene or the camera.
 """
 from __future__ import annotations
@@ -94,8 +94,9 @@ def scene_variant(scene: Path, mesh_dir: Path, housing: float | None = None,
                   diffuser_cm: float | None = None) -> Path:
     """The benchmark scene with the housing's diffuse reflectance replaced (`housing`) and/or the
     diffuser widened or narrowed to `diffuser_cm` across (its mesh stretched across the lamp's
-    axis, written to `mesh_dir`), written beside the scene (its relative mesh paths then resolve)
-    under a temporary name the caller removes."""
+    axis, written to `mesh_dir`), written into `mesh_dir` (the shipped meshes and textures resolve
+    from assets/ wherever the file is; nothing is written beside the scene, so an interrupted run
+    leaves nothing in scenes/); the caller removes it."""
     text = scene.read_text()
     if housing is not None:
         pat = re.compile(r'(<shape type="ply" id="lamp_housing">.*?<rgb name="diffuse_reflectance" value=")'
@@ -115,7 +116,8 @@ def scene_variant(scene: Path, mesh_dir: Path, housing: float | None = None,
 
         path.write_bytes(ply_bytes(mesh))
         text = text.replace(ref, f'value="{path}"')
-    fd, name = tempfile.mkstemp(prefix=".ablation_", suffix=".xml", dir=scene.parent)
+    Path(mesh_dir).mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix="ablation_", suffix=".xml", dir=mesh_dir)
     with open(fd, "w") as fh:
         fh.write(text)
     return Path(name)
@@ -171,13 +173,15 @@ def main() -> None:
     focal = cal.focal_lengths(metas, hdrs)
     lamp_g = float(cal.scene_lamp_radiance(cal.SCENE).split(",")[1])
     d = preset("d435")
-    c = dict(cal.preset_constants(), glare_fraction=d.optics.glare_fraction)
-    views = cal.split_views(hdrs, None, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px)
+    halo = (d.optics.halo_px, d.optics.halo_exponent) if d.optics.halo_fraction else None
+    c = dict(cal.preset_constants(), glare_fraction=d.optics.glare_fraction,
+             halo_fraction=d.optics.halo_fraction, glare_tint=tuple(d.optics.glare_tint))
+    views = cal.split_views(hdrs, None, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px, halo)
     ref = cal.measure(load_captures("default"))
     out = {"views": len(hdrs), "scene_hash": metas[0].get("scene_hash"),
            "real": {"blown": ref["frac_clipped"], "length": ref["lamp_length"], "width": ref["lamp_width"]}}
     for name, eta in (("glare", d.optics.glare_fraction), ("no_glare", 0.0)):
-        frames = cal.simulate(views, dict(c, glare_fraction=eta))
+        frames = cal.simulate(views, dict(c, glare_fraction=eta, halo_fraction=eta and c["halo_fraction"]))
         out[name] = source_rows(hdrs, inst, frames, lamp_g)
     print(f"real: blown out {ref['frac_clipped']:.4f}, length {ref['lamp_length']:.0f} px, "
           f"width {ref['lamp_width']:.0f} px")
@@ -198,10 +202,11 @@ def main() -> None:
             finally:
                 variant.unlink(missing_ok=True)
         vv = cal.split_views(hv, None, 1.0, cal.focal_lengths(hm, hv), d.optics.glare_exponent,
-                             d.optics.glare_core_px)
+                             d.optics.glare_core_px, halo)
         for name, eta in (("glare", d.optics.glare_fraction), ("no_glare", 0.0)):
-            out[f"variant_{name}"] = source_rows(hv, inst_v, cal.simulate(vv, dict(c, glare_fraction=eta)),
-                                                 lamp_g)
+            out[f"variant_{name}"] = source_rows(
+                hv, inst_v, cal.simulate(vv, dict(c, glare_fraction=eta, halo_fraction=eta and c["halo_fraction"])),
+                lamp_g)
         print(f"\n{label}:")
         print_sources(out["variant_glare"], out["variant_no_glare"])
         ref_a = cal.measure(load_captures("auto"))

@@ -14,6 +14,9 @@ options and after the auto modes converge, and measured as `calibrate.py` measur
 encoded), with the luma quantiles beyond 320 px from the lamp (`dark_pixels.lamp_distance_quantiles`).
 
     python benchmarks/calibration/room_light_scan.py --point 1,1,1 --point 1.1,0.7,0 --json out/room_light_scan.json
+
+`--sensor optics.halo_fraction=V` (or `optics.glare_fraction`) releases the camera's glare share:
+an exploration of the joint refit, not a camera the shipped networks were trained through.
 """
 from __future__ import annotations
 
@@ -30,11 +33,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import calibrate as cal  # noqa: E402
 import dark_pixels as dp  # noqa: E402
 from glowsim.io import write_json_atomic  # noqa: E402
-from glowsim.sensor.presets import preset  # noqa: E402
+from glowsim.sensor.errors import SensorInputError  # noqa: E402
+from glowsim.sensor.presets import parse_change, preset  # noqa: E402
 from glowsim.sensor.stats import jpeg_round_trip  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 #: The statistics the scan prints for each condition (calibrate.py's names).
+#: The camera constants `--sensor` may release (the glare's shares, which `calibrate.simulate` mixes).
+RELEASABLE = ("optics.halo_fraction", "optics.glare_fraction")
 SHOWN = ("mean_y", "frac_clipped", "frac_dark", "frac_dark_outer", "edges", "far_p50", "far_p90")
 
 
@@ -98,9 +104,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", type=Path, default=REPO / "out" / "paper_ambient",
                     help="the views rendered with the lamp off (rendered here if missing)")
     ap.add_argument("--reference", type=Path, default=cal.REFERENCE)
+    ap.add_argument("--sensor", action="append", default=[], metavar="optics.FIELD=VALUE",
+                    help="release one glare share: " + ", ".join(RELEASABLE) + " (repeatable)")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     points = [parse_point(p) for p in args.point] or [(1.0, 1.0, 1.0)]
+    try:
+        changes = dict(parse_change(t) for t in args.sensor)
+    except SensorInputError as exc:
+        sys.exit(f"room_light_scan: --sensor {exc}")
+    for key, value in changes.items():
+        if key not in RELEASABLE or not 0.0 <= value <= 1.0:
+            sys.exit(f"room_light_scan: --sensor {key}={value}: only {' and '.join(RELEASABLE)} may be "
+                     "released, each a share between 0 and 1")
     if args.views < 1:
         sys.exit(f"room_light_scan: --views {args.views}: give at least 1 view")
     real, real_auto = cal.reference_images(args.reference), cal.reference_images(args.reference.parent / cal.AUTO_REFERENCE.name)
@@ -110,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     d = preset("d435").optics
     base = dict(cal.preset_constants(lamp0), glare_fraction=d.glare_fraction, halo_fraction=d.halo_fraction,
                 glare_tint=tuple(d.glare_tint))
+    base.update({k.split(".", 1)[1]: float(v) for k, v in changes.items()})
     rows = [{"point": "real", "default": {k: ref[k] for k in SHOWN}, "auto": {k: ref_auto[k] for k in SHOWN},
              "beyond_320px": [beyond_quantiles(real), beyond_quantiles(real_auto)]}]
     for lamp, room, floor in points:
@@ -134,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
                   + " | " + " / ".join(f"{v:.0f}" for v in r["beyond_320px"][k]) + f" | {missed} |")
     print(f"({args.views} views, {beyond_share:.3f} of the median view beyond the table; {time.perf_counter() - t0:.0f} s)")
     if args.json:
-        write_json_atomic(args.json, {"views": args.views, "rows": rows})
+        write_json_atomic(args.json, {"views": args.views, "sensor_changes": args.sensor, "rows": rows})
     return 0
 
 

@@ -354,7 +354,8 @@ def summarise_halo(images: Iterable[np.ndarray]) -> dict:
     if not profiles:
         return {"rings_px": [list(r) for r in HALO_RINGS_PX], "median_luma": None, "images": 0}
     arr = np.array(profiles, dtype=np.float64)
-    med = [float(np.nanmedian(arr[:, k])) for k in range(arr.shape[1])]
+    med = [float(np.nanmedian(arr[:, k])) if np.isfinite(arr[:, k]).any() else float("nan")
+           for k in range(arr.shape[1])]       # a ring no frame reaches: NaN, without numpy's warning
     return {"rings_px": [list(r) for r in HALO_RINGS_PX], "median_luma": med, "images": len(profiles)}
 
 

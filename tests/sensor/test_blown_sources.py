@@ -45,11 +45,14 @@ def test_axes_of_a_bar(bs):
 
 
 def test_housing_variant_replaces_only_the_housing(bs, tmp_path):
+    from glowsim.scene.load import read_spec
+
     src = REPO / "scenes" / "tabletop_backlit.xml"
     path = bs.scene_variant(src, tmp_path, housing=0.05)
     try:
-        assert path.parent == src.parent and path.name.startswith(".")
+        assert path.parent == tmp_path and not list(src.parent.glob(".ablation_*"))
         new, old = path.read_text(), src.read_text()
+        read_spec(path)                            # its meshes and textures resolve from there
         assert old.count(bs.HOUSING_RGB) >= 1 and new.count('value="0.05, 0.05, 0.05"') == 1
         assert len(new.splitlines()) == len(old.splitlines())
         diff = [(a, b) for a, b in zip(old.splitlines(), new.splitlines()) if a != b]

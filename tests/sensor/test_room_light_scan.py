@@ -42,3 +42,12 @@ def test_beyond_quantiles_reads_the_far_band(mod):
     p10, p50, p90 = mod.beyond_quantiles([img])
     assert p10 == 10 and p50 == 30 and p90 == 30
     assert all(np.isnan(mod.beyond_quantiles([np.full((48, 64, 3), 30, np.uint8)])))
+
+
+def test_only_the_glare_shares_may_be_released(mod, tmp_path):
+    for bad, said in (("optics.halo_px=100", "only optics.halo_fraction"),
+                      ("optics.halo_fraction=1.5", "between 0 and 1"),
+                      ("halo_fraction", "not a sensor change")):
+        with pytest.raises(SystemExit) as e:
+            mod.main(["--sensor", bad, "--reference", str(tmp_path)])
+        assert said in str(e.value) and "\n" not in str(e.value)

@@ -94,3 +94,15 @@ def test_blown_axes_are_the_full_axes_of_a_blown_ellipse():
     glint = np.full((h, w, 3), 40, np.uint8)
     glint[10:15, 10:15] = 255
     assert blown_axes(glint) is None
+
+
+def test_a_ring_no_frame_reaches_summarises_to_nan_without_a_warning():
+    import warnings
+
+    img = np.full((480, 640, 3), 40, np.uint8)
+    img[:, :] = 255                        # blown out everywhere but a strip: no far ring exists
+    img[:, -20:] = 40
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        med = summarise_halo([img, img])["median_luma"]
+    assert med[0] == 40.0 and np.isnan(med[-1])
