@@ -44,10 +44,26 @@ def test_beyond_quantiles_reads_the_far_band(mod):
     assert all(np.isnan(mod.beyond_quantiles([np.full((48, 64, 3), 30, np.uint8)])))
 
 
-def test_only_the_glare_shares_may_be_released(mod, tmp_path):
-    for bad, said in (("optics.halo_px=100", "only optics.halo_fraction"),
-                      ("optics.halo_fraction=1.5", "between 0 and 1"),
-                      ("halo_fraction", "not a sensor change")):
+def test_only_the_glares_shares_and_shapes_may_be_changed(mod, tmp_path):
+    for args, said in ((["--sensor", "optics.vignetting_exponent=2"], "only optics.halo_fraction"),
+                       (["--sensor", "optics.halo_fraction=1.5"], "between 0 and 1"),
+                       (["--sensor", "optics.halo_exponent=0"], "positive"),
+                       (["--sensor", "halo_fraction"], "not a sensor change"),
+                       (["--fit", "0"], "at least 1")):
         with pytest.raises(SystemExit) as e:
-            mod.main(["--sensor", bad, "--reference", str(tmp_path)])
+            mod.main(args + ["--reference", str(tmp_path)])
         assert said in str(e.value) and "\n" not in str(e.value)
+
+
+def test_the_fit_loss_adds_the_band_quantiles_to_calibrates_loss(mod):
+    cal = mod.cal
+    stats = {"mean_y": 80.0, "frac_clipped": 0.06, "frac_dark": 0.16, "median_y": 60.0, "std_y": 40.0,
+             "edges": 0.04, "noise": 1.3, "far_p50": 40.0, "far_p90": 87.0, "frac_dark_outer": 0.4,
+             "detail": 3.0, "halo": None}
+    bands = [[[10.0, 20.0, 30.0], [9.0, 17.0, 25.0]]] * 2
+    assert mod.fit_loss(stats, stats, stats, stats, bands, bands) == pytest.approx(0.0)
+    off = [[[20.0, 20.0, 30.0], [9.0, 17.0, 25.0]], bands[1]]       # one p10 twice the real
+    assert mod.fit_loss(stats, stats, stats, stats, off, bands) == pytest.approx(
+        mod.BAND_WEIGHT * cal._log_err2(20.0, 10.0))
+    nan = [[[float("nan")] * 3, [9.0, 17.0, 25.0]], bands[1]]         # a band no frame reaches
+    assert mod.fit_loss(stats, stats, stats, stats, nan, bands) == pytest.approx(0.0)
