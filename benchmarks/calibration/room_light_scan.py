@@ -176,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fit", type=int, default=None, metavar="N",
                     help="fit the three factors and the glare's two shares from the first point, "
                          "at most N evaluations")
+    ap.add_argument("--figure", type=Path, default=None,
+                    help="real beside simulated frames of the last point (with --fit: the best) as PNG")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     points = [parse_point(p) for p in args.point] or [(1.0, 1.0, 1.0)]
@@ -219,8 +221,8 @@ def main(argv: list[str] | None = None) -> int:
                "loss": loss, "default": {k: sim[k] for k in SHOWN}, "auto": {k: sim_auto[k] for k in SHOWN},
                "beyond_320px": [beyond_quantiles(e) for e in enc],
                "missed": [f"{r['condition']} {r['statistic']}" for r in table if r["bar"] and not r["ok"]],
-               "table": table}
-        print(json.dumps({k: v for k, v in row.items() if k != "table"}), flush=True)
+               "table": table, "_frames": (imgs, auto_imgs)}
+        print(json.dumps({k: v for k, v in row.items() if k not in ("table", "_frames")}), flush=True)
         return row
 
     if args.fit is None:
@@ -239,9 +241,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {name} | {cond} | " + " | ".join(f"{r[cond][s]:.3g}" for s in SHOWN)
                   + " | " + " / ".join(f"{v:.0f}" for v in r["beyond_320px"][k]) + f" | {missed} |")
     print(f"({args.views} views, {beyond_share:.3f} of the median view beyond the table; {time.perf_counter() - t0:.0f} s)")
+    if args.figure:                 # real beside simulated, the last point (the fit's best), as calibrate's
+        imgs, auto_imgs = rows[-1]["_frames"]
+        cal.figure({"real D435, default options": real, "glowsim, default options": imgs,
+                    "real D435, auto-exposure + auto white balance": real_auto,
+                    "glowsim, auto-exposure + auto white balance": auto_imgs}, args.figure)
     if args.json:
         write_json_atomic(args.json, {"views": args.views, "sensor_changes": args.sensor, "fit": args.fit,
-                                      "rows": rows, "command": "python " + " ".join(sys.argv)})
+                                      "rows": [{k: v for k, v in r.items() if k != "_frames"} for r in rows],
+                                      "command": "python " + " ".join(sys.argv)})
     return 0
 
 
