@@ -48,29 +48,16 @@ def simulated_pairs(views: int, changes: dict) -> list[tuple[np.ndarray, np.ndar
     """The first `views` `paper` views at the default options and converged auto modes (seed =
     view index), through the `d435` preset with `changes`, JPEG-95 encoded."""
     import calibrate as cal
-    from glowsim.sensor.camera import Camera
-    from glowsim.sensor.optics import relative_illumination
-    from glowsim.sensor.params import CameraParams
 
     d = preset("d435").replace(**changes)
     hdrs, metas = cal.load_hdrs(cal.protocol_renders("paper"), views)
-    lamp0 = cal.lamp_scale(str(metas[0].get("params", {}).get("lamp_radiance",
-                                                               cal.scene_lamp_radiance(cal.SCENE))))
+    lamp0 = cal.render_lamp_scale(metas)
     split = cal.split_views(hdrs, None, lamp0, cal.focal_lengths(metas, hdrs), d.optics.glare_exponent,
-                            d.optics.glare_core_px,
-                            (d.optics.halo_px, d.optics.halo_exponent) if d.optics.halo_fraction else None)
+                            d.optics.glare_core_px, cal.preset_halo(d.optics))
     c = dict(cal.preset_constants(lamp0), glare_fraction=d.optics.glare_fraction,
              halo_fraction=d.optics.halo_fraction, glare_tint=tuple(d.optics.glare_tint))
-    cam, out = Camera(d), []
-    for i, v in enumerate(split):
-        irr, _ = cal.glared_irradiance(v, c)
-        irr = irr * relative_illumination(irr.shape[1], irr.shape[2], d.optics, v.focal_px)
-        prep = cam.prepare_irradiance(irr)
-        p = CameraParams.default()
-        pa = cam.auto_converge(prep, p.replace(auto_exposure=True, auto_white_balance=True), seed=i)
-        out.append(tuple(jpeg_round_trip(cam.capture(prep, q, seed=i).images[0].permute(1, 2, 0).numpy())
-                         for q in (p, pa)))
-    return out
+    frames = [cal.simulate(split, c, auto=auto, changes=changes) for auto in (False, True)]
+    return [(jpeg_round_trip(a), jpeg_round_trip(b)) for a, b in zip(*frames)]
 
 
 def table(real: dict, sim: dict) -> str:

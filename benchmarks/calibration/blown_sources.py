@@ -173,7 +173,7 @@ def main() -> None:
     focal = cal.focal_lengths(metas, hdrs)
     lamp_g = float(cal.scene_lamp_radiance(cal.SCENE).split(",")[1])
     d = preset("d435")
-    halo = (d.optics.halo_px, d.optics.halo_exponent) if d.optics.halo_fraction else None
+    halo = cal.preset_halo(d.optics)
     c = dict(cal.preset_constants(), glare_fraction=d.optics.glare_fraction,
              halo_fraction=d.optics.halo_fraction, glare_tint=tuple(d.optics.glare_tint))
     views = cal.split_views(hdrs, None, 1.0, focal, d.optics.glare_exponent, d.optics.glare_core_px, halo)

@@ -195,9 +195,12 @@ def mixing(c: dict[str, float]) -> tuple[torch.Tensor, torch.Tensor, torch.Tenso
     return eta, eta_h, c["lamp_radiance"] * colour, c.get("ambient_scale", 1.0)   # lamp per raw channel; room vs the render's
 
 
-def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list[np.ndarray]:
+def simulate(views: list[View], c: dict[str, float], auto: bool = False,
+             changes: dict | None = None) -> list[np.ndarray]:
     """Captures at the default options (seed = view index) for constants c (K, L, η, γ_ref); with
-    `auto`, after the auto-exposure and auto white balance converged (the `auto` condition)."""
+    `auto`, after the auto-exposure and auto white balance converged (the `auto` condition).
+    `changes` (``section.field`` → value) are applied to the preset after c's constants (an
+    ablation of any other constant, e.g. ``isp.tone_epsilon``)."""
     tint = tuple(c.get("glare_tint", (1.0, 1.0, 1.0)))
     cfg = preset("d435").replace(**{"pixel.radiometric_constant": c["radiometric_constant"],
                                     "optics.glare_fraction": c["glare_fraction"],
@@ -205,6 +208,7 @@ def simulate(views: list[View], c: dict[str, float], auto: bool = False) -> list
                                     "optics.glare_tint": tint,
                                     "isp.gamma_reference": c["gamma_reference"],
                                     "optics.vignetting_exponent": vignetting_of(c)})
+    cfg = cfg.replace(**(changes or {}))
     cam = Camera(cfg)
     out = []
     for i, v in enumerate(views):
@@ -401,6 +405,18 @@ def lamp_scale(value: str) -> float:
     a colour (the scene's calibrated lamp) counts as 1, so the lamp part is its light as rendered."""
     parts = [float(v) for v in value.split(",")]
     return parts[0] if len(parts) == 1 else 1.0
+
+
+def render_lamp_scale(metas: list[dict], scene: Path = SCENE) -> float:
+    """`lamp_scale` of the lamp a render folder's views were rendered with (their `params`), the
+    scene's own when they name none."""
+    return lamp_scale(str(metas[0].get("params", {}).get("lamp_radiance", scene_lamp_radiance(scene))))
+
+
+def preset_halo(optics) -> tuple[float, float] | None:
+    """The wide haze's (radius px, exponent) of an OpticsConfig, as `split_views` takes it; None
+    when its share is 0 (the views then carry no haze)."""
+    return (optics.halo_px, optics.halo_exponent) if optics.halo_fraction else None
 
 
 GREY_LAMP = 100.0
@@ -754,8 +770,7 @@ def main() -> None:
             render_dir, ambient_dir = render_pair(args.work, args.render_views, args.spp, args.seed,
                                                   scene_lamp=args.no_fit, scene=scene)
         hdrs, metas = load_hdrs(render_dir, args.views)
-        lamp0 = lamp_scale(str(metas[0].get("params", {}).get("lamp_radiance",
-                                                               scene_lamp_radiance(scene))))
+        lamp0 = render_lamp_scale(metas, scene)
         ambients = load_hdrs(ambient_dir, args.views)[0] if ambient_dir else None
         if ambients is not None and len(ambients) != len(hdrs):
             sys.exit("calibrate: the two renders have different numbers of views")
@@ -789,7 +804,7 @@ def main() -> None:
     if args.no_fit:                 # evaluate the preset as it is: the table and the figure
         beta = d.optics.glare_exponent
         views = split_views(hdrs, ambients, lamp0, focal, beta, d.optics.glare_core_px,
-                            (d.optics.halo_px, d.optics.halo_exponent) if d.optics.halo_fraction else None)
+                            preset_halo(d.optics))
         values = dict(start, glare_exponent=beta, glare_core_px=d.optics.glare_core_px,
                       halo_fraction=d.optics.halo_fraction, halo_px=d.optics.halo_px,
                       halo_exponent=d.optics.halo_exponent,

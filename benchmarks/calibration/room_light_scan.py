@@ -49,7 +49,6 @@ from glowsim.sensor.presets import parse_change, preset  # noqa: E402
 from glowsim.sensor.stats import jpeg_round_trip  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
-#: The statistics the scan prints for each condition (calibrate.py's names).
 #: The camera constants `--sensor` may change: the glare's two shares (mixed per point) and shapes
 #: (the views are split through them).
 SHARES = ("optics.halo_fraction", "optics.glare_fraction")
@@ -59,6 +58,7 @@ RELEASABLE = SHARES + SHAPES
 BAND_WEIGHT = 0.5
 #: `--fit`: the floor's factor's upper bound (the scene's floor, reflectance 0.2, is 1).
 FLOOR_MAX = 2.0
+#: The statistics the scan prints for each condition (calibrate.py's names).
 SHOWN = ("mean_y", "frac_clipped", "frac_dark", "frac_dark_outer", "edges", "far_p50", "far_p90")
 
 
@@ -82,14 +82,13 @@ def split_parts(views: int, work: Path, optics=None):
     dark = cal.paper_view_renders(cal.SCENE, work, views, {"lamp_radiance": 0})
     hdrs, metas = cal.load_hdrs(lit, views)
     ambs, _ = cal.load_hdrs(dark, views)
-    lamp0 = cal.lamp_scale(str(metas[0].get("params", {}).get("lamp_radiance",
-                                                               cal.scene_lamp_radiance(cal.SCENE))))
+    lamp0 = cal.render_lamp_scale(metas)
     focal = cal.focal_lengths(metas, hdrs)
     masks = [dp.table_miss_mask(ViewPose.from_dict(json.loads((vd / "meta.json").read_text())["pose"]),
                                 h.shape[1], h.shape[0], D435_FOV_X_DEG)
              for vd, h in zip(sorted(lit.glob("view_*"))[:views], hdrs)]
     d = preset("d435").optics if optics is None else optics
-    halo = (d.halo_px, d.halo_exponent) if d.halo_fraction else None
+    halo = cal.preset_halo(d)
 
     def part(beyond: bool):
         sel = [(m == beyond)[..., None] for m in masks]
@@ -108,15 +107,10 @@ def mixed(on, off, floor: float):
             for a, b in zip(on, off)]
 
 
-def beyond_quantiles(images) -> list[float]:
-    """Luma p10 / p50 / p90 of the pixels more than 320 px from the blown-out region."""
-    q = dp.lamp_distance_quantiles(images, bands=(dp.LAMP_BANDS_PX[-1],), quantiles=(10, 50, 90))[0]
-    return [q["luma_quantiles"][k] for k in ("10", "50", "90")] if q["luma_quantiles"] else [float("nan")] * 3
-
-
 def band_quantiles(images) -> list[list[float]]:
     """Luma p10 / p50 / p90 of each of the two outer bands of distance from the blown-out region
-    (`dark_pixels.LAMP_BANDS_PX`: 240-320 px and beyond), pooled over the frames."""
+    (`dark_pixels.LAMP_BANDS_PX`: 240-320 px and beyond), pooled over the frames; the last is
+    what the scan reports as "beyond 320 px"."""
     out = []
     for q in dp.lamp_distance_quantiles(images, bands=dp.LAMP_BANDS_PX[-2:], quantiles=(10, 50, 90)):
         lq = q["luma_quantiles"]
@@ -172,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="the views rendered with the lamp off (rendered here if missing)")
     ap.add_argument("--reference", type=Path, default=cal.REFERENCE)
     ap.add_argument("--sensor", action="append", default=[], metavar="optics.FIELD=VALUE",
-                    help="release one glare share: " + ", ".join(RELEASABLE) + " (repeatable)")
+                    help="change one of the glare's shares or shapes: " + ", ".join(RELEASABLE) + " (repeatable)")
     ap.add_argument("--fit", type=int, default=None, metavar="N",
                     help="fit the three factors and the glare's two shares from the first point, "
                          "at most N evaluations")
@@ -206,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     base.update({k.split(".", 1)[1]: float(v) for k, v in changes.items() if k in SHARES})
     real_q = [band_quantiles(real), band_quantiles(real_auto)]
     rows = [{"point": "real", "default": {k: ref[k] for k in SHOWN}, "auto": {k: ref_auto[k] for k in SHOWN},
-             "beyond_320px": [beyond_quantiles(real), beyond_quantiles(real_auto)]}]
+             "beyond_320px": [q[-1] for q in real_q]}]
 
     def evaluate(point, shares) -> dict:
         lamp, room, floor = point
@@ -216,10 +210,11 @@ def main(argv: list[str] | None = None) -> int:
         sim, sim_auto = cal.measure(imgs, jpeg=True), cal.measure(auto_imgs, jpeg=True)
         enc = [[jpeg_round_trip(x) for x in imgs], [jpeg_round_trip(x) for x in auto_imgs]]
         table = cal.comparison(ref, sim, ref_auto, sim_auto)
-        loss = fit_loss(sim, sim_auto, ref, ref_auto, [band_quantiles(e) for e in enc], real_q)
+        bands = [band_quantiles(e) for e in enc]
+        loss = fit_loss(sim, sim_auto, ref, ref_auto, bands, real_q)
         row = {"point": [float(v) for v in point], "shares": {k: float(c[k]) for k in ("glare_fraction", "halo_fraction")},
                "loss": loss, "default": {k: sim[k] for k in SHOWN}, "auto": {k: sim_auto[k] for k in SHOWN},
-               "beyond_320px": [beyond_quantiles(e) for e in enc],
+               "beyond_320px": [q[-1] for q in bands],
                "missed": [f"{r['condition']} {r['statistic']}" for r in table if r["bar"] and not r["ok"]],
                "table": table, "_frames": (imgs, auto_imgs)}
         print(json.dumps({k: v for k, v in row.items() if k not in ("table", "_frames")}), flush=True)

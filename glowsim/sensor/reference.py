@@ -98,7 +98,8 @@ def paired_files(first: str | os.PathLike = "default", second: str | os.PathLike
     tb = np.array([capture_time(p) for p in b])
     out = []
     for p in a:
-        j = int(np.argmin(np.abs(tb - capture_time(p))))
-        if abs(tb[j] - capture_time(p)) <= window_s:
+        t = capture_time(p)
+        j = int(np.argmin(np.abs(tb - t)))
+        if abs(tb[j] - t) <= window_s:
             out.append((p, b[j]))
     return out

@@ -35,13 +35,13 @@ def test_the_floor_factor_scales_only_the_light_beyond_the_table(mod):
     assert mod.mixed(no_halo, no_halo, 0.5)[0].halo_a is None
 
 
-def test_beyond_quantiles_reads_the_far_band(mod):
+def test_band_quantiles_read_the_far_band(mod):
     img = np.full((480, 640, 3), 30, np.uint8)
     img[:40, :40] = 255                               # the lamp in a corner
     img[300:, 400:] = 10                              # a dark patch far from it (a fifth of the band)
-    p10, p50, p90 = mod.beyond_quantiles([img])
+    p10, p50, p90 = mod.band_quantiles([img])[-1]
     assert p10 == 10 and p50 == 30 and p90 == 30
-    assert all(np.isnan(mod.beyond_quantiles([np.full((48, 64, 3), 30, np.uint8)])))
+    assert all(np.isnan(mod.band_quantiles([np.full((48, 64, 3), 30, np.uint8)])[-1]))
 
 
 def test_only_the_glares_shares_and_shapes_may_be_changed(mod, tmp_path):
